@@ -1,0 +1,282 @@
+"""Case files: a TOML description of one run, validated before any work starts.
+
+A case is data. `load_case` reads the TOML, checks every field with pydantic
+(unknown keys are errors, ranges are checked, record files must exist, water
+must lie inside the tank) and returns a `Case`. Errors come as one `CaseError`
+whose message names each offending field and the allowed range.
+"""
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+
+class CaseError(ValueError):
+    """A case file that cannot be run; the message names the fields."""
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Positive = Annotated[float, Field(gt=0.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+Point = tuple[float, float]
+
+
+class Tank(Strict):
+    length: Positive = Field(description="inner length L [m]; the tank is 0 <= x <= L")
+    height: Positive = Field(description="inner height H [m]; 0 <= y <= H")
+    lid: bool = Field(False, description="closed top wall; an open tank stops a run that spills")
+
+
+class Block(Strict):
+    """A rectangle of water, filled with particles on a square lattice."""
+
+    x: Point
+    y: Point
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v):
+        if not v[0] < v[1]:
+            raise ValueError(f"must be [low, high] with low < high, got {list(v)}")
+        return v
+
+
+class Fluid(Strict):
+    density: Positive = Field(1000.0, description="reference density rho0 [kg/m^3]")
+    sound_speed: Positive | None = Field(
+        None, description="c0 [m/s]; default 10 sqrt(2 g H_water) (10x the fastest free fall)"
+    )
+    blocks: list[Block] = Field(min_length=1)
+
+
+class Resolution(Strict):
+    spacing: Positive = Field(description="particle spacing dx [m]")
+    h_factor: Annotated[float, Field(ge=1.0, le=2.0)] = Field(
+        1.33, description="smoothing length h = h_factor * dx"
+    )
+
+
+class Scheme(Strict):
+    """WCSPH parameters, METHOD.md section 2; defaults follow the paper."""
+
+    alpha: NonNegative = Field(0.2, description="linear artificial viscosity")
+    beta: NonNegative = Field(1.0, description="quadratic artificial viscosity")
+    eta2: Annotated[float, Field(gt=0.0, le=1.0)] = Field(0.001, description="eta^2 in mu_ij")
+    xsph: Annotated[float, Field(ge=0.0, le=1.0)] = Field(0.05, description="XSPH epsilon")
+    cfl: Annotated[float, Field(gt=0.0, le=1.0)] = Field(0.25, description="CFL number C")
+    delta_sph: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        0.0, description="delta-SPH density diffusion (0 = off, as in the paper; 0.1 usual)"
+    )
+
+
+class Harmonic(Strict):
+    type: Literal["harmonic"]
+    amplitude: float = Field(description="m for translation; unit for roll")
+    frequency: Positive = Field(description="Hz")
+    phase: float = Field(0.0, description="rad")
+    ramp: NonNegative = Field(0.0, description="duration of a smooth start [s]")
+
+
+class Record(Strict):
+    type: Literal["record"]
+    file: Path = Field(description="text file of (time, value) rows; relative to the case file")
+    quantity: Literal["displacement", "acceleration"] = "displacement"
+    scale: float = Field(1.0, description="multiplies the values (e.g. mm to m)")
+    time_column: Annotated[int, Field(ge=0)] = 0
+    value_column: Annotated[int, Field(ge=0)] = 1
+
+    @field_validator("file")
+    @classmethod
+    def _exists(cls, v: Path, info: ValidationInfo):
+        base = (info.context or {}).get("base_dir")
+        path = v if v.is_absolute() or base is None else Path(base) / v
+        if not path.is_file():
+            raise ValueError(f"record file not found: {path}")
+        return path.resolve()
+
+
+Signal = Annotated[Harmonic | Record, Field(discriminator="type")]
+
+
+class Roll(Strict):
+    pivot: Point = Field(description="roll axis in tank coordinates [m]")
+    unit: Literal["deg", "rad"] = "deg"
+    signal: Signal
+
+
+class Motion(Strict):
+    x: Signal | None = None
+    y: Signal | None = None
+    roll: Roll | None = None
+
+
+class Probes(Strict):
+    pressure: dict[str, Point] = Field(default_factory=dict, description="name -> (x, y)")
+    surface: dict[str, float] = Field(default_factory=dict, description="name -> x")
+
+
+class Output(Strict):
+    series_interval: Positive = Field(0.005, description="time between series rows [s]")
+    snapshot_interval: NonNegative = Field(0.0, description="time between VTK files [s]; 0 = none")
+    checkpoint_interval: NonNegative = Field(0.0, description="time between checkpoints; 0 = none")
+
+
+class Case(Strict):
+    name: str = "case"
+    end_time: Positive = Field(description="simulated time [s]")
+    gravity: NonNegative = Field(9.81, description="m/s^2, acting along -y of the tank at rest")
+    tank: Tank
+    fluid: Fluid
+    resolution: Resolution
+    scheme: Scheme = Scheme()
+    motion: Motion = Motion()
+    probes: Probes = Probes()
+    output: Output = Output()
+
+    @model_validator(mode="after")
+    def _geometry(self):
+        L, H, dx = self.tank.length, self.tank.height, self.resolution.spacing
+        problems = []
+        for k, b in enumerate(self.fluid.blocks):
+            for axis, (lo, hi), top in (("x", b.x, L), ("y", b.y, H)):
+                if lo < 0 or hi > top:
+                    problems.append(
+                        f"fluid.blocks[{k}].{axis} = {[lo, hi]}: water outside the tank, "
+                        f"allowed 0 <= {axis} <= {top}"
+                    )
+            if min(b.x[1] - b.x[0], b.y[1] - b.y[0]) < dx:
+                problems.append(f"fluid.blocks[{k}]: thinner than one spacing dx = {dx}")
+        if dx > min(L, H) / 4:
+            problems.append(
+                f"resolution.spacing = {dx}: too coarse, allowed 0 < dx <= {min(L, H) / 4}"
+            )
+        for name, (x, y) in self.probes.pressure.items():
+            if not (0 <= x <= L and 0 <= y <= H):
+                problems.append(
+                    f"probes.pressure.{name} = {[x, y]}: outside the tank [0, {L}] x [0, {H}]"
+                )
+        for name, x in self.probes.surface.items():
+            if not 0 <= x <= L:
+                problems.append(
+                    f"probes.surface.{name} = {x}: outside the tank, allowed 0 <= x <= {L}"
+                )
+        for axis in ("x", "y"):
+            sig = getattr(self.motion, axis)
+            if isinstance(sig, Record):
+                problems += _record_problems(sig, f"motion.{axis}", self.end_time)
+        if self.motion.roll is not None and isinstance(self.motion.roll.signal, Record):
+            problems += _record_problems(
+                self.motion.roll.signal, "motion.roll.signal", self.end_time
+            )
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
+    # Derived quantities -------------------------------------------------
+    @property
+    def h(self) -> float:
+        return self.resolution.h_factor * self.resolution.spacing
+
+    @property
+    def water_height(self) -> float:
+        return max(b.y[1] for b in self.fluid.blocks)
+
+    @property
+    def sound_speed(self) -> float:
+        if self.fluid.sound_speed is not None:
+            return self.fluid.sound_speed
+        return 10.0 * math.sqrt(2.0 * max(self.gravity, 1e-12) * self.water_height)
+
+    def resolved(self) -> dict:
+        """The case with every default filled in, as plain data (TOML-writable)."""
+        data = self.model_dump(mode="json", exclude_none=True)
+        data["fluid"]["sound_speed"] = self.sound_speed
+        return data
+
+
+def _record_problems(rec: Record, where: str, end_time: float) -> list[str]:
+    from sphfem.motion import read_record
+
+    try:
+        t, _ = read_record(rec.file, rec.time_column, rec.value_column)
+    except (ValueError, IndexError) as exc:
+        return [f"{where}.file: {exc}"]
+    if t[-1] < end_time:
+        return [f"{where}.file: record ends at t = {t[-1]:g} s, before end_time = {end_time:g} s"]
+    return []
+
+
+def _format_errors(exc: ValidationError, source: str) -> str:
+    lines = [f"invalid case {source}:"]
+    for err in exc.errors():
+        loc = ".".join(str(p) if not isinstance(p, int) else f"[{p}]" for p in err["loc"])
+        loc = loc.replace(".[", "[")
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        lines.append(f"  {loc or '(case)'}: {msg}")
+    return "\n".join(lines)
+
+
+def case_from_dict(data: dict, base_dir: Path | str | None = None, source: str = "") -> Case:
+    """Validate plain data as a case; relative record paths are taken from base_dir."""
+    try:
+        return Case.model_validate(data, context={"base_dir": base_dir})
+    except ValidationError as exc:
+        raise CaseError(_format_errors(exc, source)) from None
+
+
+def load_case(path: str | Path, overrides: dict | None = None) -> Case:
+    """Read and validate a TOML case file. `overrides` are merged on top (nested dicts)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError(f"case file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"invalid case {path}: not valid TOML: {exc}") from None
+    if overrides:
+        data = merge(data, overrides)
+    return case_from_dict(data, base_dir=path.parent, source=str(path))
+
+
+def merge(base: dict, extra: dict) -> dict:
+    """Nested dict update, returning a new dict."""
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def lattice_points(case: Case) -> np.ndarray:
+    """Particle centres of the fluid blocks: a square lattice of spacing dx.
+
+    The lattice is aligned with the tank walls (centres dx/2 from a wall), so
+    that mirror ghosts continue it; a point covered by two blocks is kept once.
+    """
+    dx = case.resolution.spacing
+    pts = []
+    for b in case.fluid.blocks:
+        i0, i1 = round(b.x[0] / dx), round(b.x[1] / dx)
+        j0, j1 = round(b.y[0] / dx), round(b.y[1] / dx)
+        ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1), indexing="xy")
+        pts.append(np.stack([ii.ravel(), jj.ravel()], axis=1))
+    cells = np.unique(np.concatenate(pts), axis=0)
+    # sort row by row (y, then x) for a readable particle numbering
+    cells = cells[np.lexsort((cells[:, 0], cells[:, 1]))]
+    return (cells + 0.5) * dx

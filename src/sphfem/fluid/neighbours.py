@@ -1,0 +1,105 @@
+"""Cell-linked list neighbour search, apart from any physics.
+
+Particles are binned into square cells of side `cell_size` (= the kernel
+support 2h) by a counting sort, so that the neighbours of a particle lie in
+the 3 x 3 block of cells around it and are contiguous in memory.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@dataclass(frozen=True)
+class CellGrid:
+    """A fixed grid of cells covering the search domain."""
+
+    x0: float
+    y0: float
+    cell_size: float
+    nx: int
+    ny: int
+
+    @classmethod
+    def covering(cls, xmin, ymin, xmax, ymax, cell_size):
+        nx = max(1, int(np.ceil((xmax - xmin) / cell_size)))
+        ny = max(1, int(np.ceil((ymax - ymin) / cell_size)))
+        return cls(float(xmin), float(ymin), float(cell_size), nx, ny)
+
+
+@njit(cache=True, inline="always")
+def cell_of(x, y, x0, y0, cell_size, nx, ny):
+    """(cx, cy) of a point, clamped into the grid."""
+    cx = int((x - x0) / cell_size)
+    cy = int((y - y0) / cell_size)
+    cx = min(max(cx, 0), nx - 1)
+    cy = min(max(cy, 0), ny - 1)
+    return cx, cy
+
+
+@njit(cache=True)
+def sort_into_cells(pos, x0, y0, cell_size, nx, ny):
+    """Counting sort of points into cells.
+
+    Returns (order, cell_start): points order[cell_start[c]:cell_start[c+1]]
+    lie in cell c = cy * nx + cx. Stable, hence deterministic.
+    """
+    n = pos.shape[0]
+    ncell = nx * ny
+    cell = np.empty(n, dtype=np.int64)
+    count = np.zeros(ncell + 1, dtype=np.int64)
+    for i in range(n):
+        cx, cy = cell_of(pos[i, 0], pos[i, 1], x0, y0, cell_size, nx, ny)
+        c = cy * nx + cx
+        cell[i] = c
+        count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    cell_start = count.copy()
+    fill = count[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return order, cell_start
+
+
+def brute_force_pairs(pos, radius):
+    """All pairs (i < j) closer than radius; O(N^2), for tests only."""
+    d = pos[:, None, :] - pos[None, :, :]
+    r = np.sqrt((d**2).sum(-1))
+    i, j = np.nonzero((r < radius) & (np.arange(len(pos))[:, None] < np.arange(len(pos))))
+    return set(zip(i.tolist(), j.tolist(), strict=True))
+
+
+@njit(cache=True)
+def _cell_pairs(sorted_pos, order, cell_start, x0, y0, cell_size, nx, ny, radius):
+    n = sorted_pos.shape[0]
+    out = []
+    r2max = radius * radius
+    for k in range(n):
+        cx, cy = cell_of(sorted_pos[k, 0], sorted_pos[k, 1], x0, y0, cell_size, nx, ny)
+        for jy in range(max(cy - 1, 0), min(cy + 2, ny)):
+            for jx in range(max(cx - 1, 0), min(cx + 2, nx)):
+                c = jy * nx + jx
+                for m in range(cell_start[c], cell_start[c + 1]):
+                    if m == k:
+                        continue
+                    dx = sorted_pos[k, 0] - sorted_pos[m, 0]
+                    dy = sorted_pos[k, 1] - sorted_pos[m, 1]
+                    if dx * dx + dy * dy < r2max:
+                        i, j = order[k], order[m]
+                        if i < j:
+                            out.append((i, j))
+    return out
+
+
+def cell_list_pairs(pos, grid: CellGrid, radius):
+    """All pairs (i < j) closer than radius found through the cell list (tests)."""
+    order, start = sort_into_cells(pos, grid.x0, grid.y0, grid.cell_size, grid.nx, grid.ny)
+    pairs = _cell_pairs(
+        pos[order], order, start, grid.x0, grid.y0, grid.cell_size, grid.nx, grid.ny, radius
+    )
+    return {(int(i), int(j)) for i, j in pairs}

@@ -1,0 +1,108 @@
+"""Rigid tank walls by mirror (ghost) particles (METHOD.md section 2).
+
+Every fluid particle within `reach` (= 2h) of a wall is reflected across it,
+with the velocity component normal to the wall reversed: a free-slip wall.
+A particle near a corner is reflected across both walls and also through the
+corner ("corners reflect twice"). Ghosts carry the density, pressure and mass
+of their source particle. The tank is [0, L] x [0, H] in its own frame; the
+lid (y = H) is a wall only when the tank is closed.
+"""
+
+import numpy as np
+from numba import njit
+
+# Bit flags for the walls a ghost was reflected across.
+LEFT, RIGHT, BOTTOM, TOP = 1, 2, 4, 8
+
+
+@njit(cache=True, inline="always")
+def _mirror_axes(x, y, length, height, lid, reach):
+    """Which reflections a particle at (x, y) needs: (mx, my) in {0: none, 1: low, 2: high}."""
+    mx = 0
+    if x < reach:
+        mx = 1
+    elif x > length - reach:
+        mx = 2
+    my = 0
+    if y < reach:
+        my = 1
+    elif lid and y > height - reach:
+        my = 2
+    return mx, my
+
+
+@njit(cache=True)
+def mirror_ghosts(pos, vel, length, height, lid, reach):
+    """Ghost particles of the walls.
+
+    Returns (gpos, gvel, source, flags): source[k] is the fluid particle ghost
+    k mirrors, flags[k] the walls it was reflected across (LEFT|BOTTOM for a
+    corner ghost).
+    """
+    n = pos.shape[0]
+    count = 0
+    for i in range(n):
+        mx, my = _mirror_axes(pos[i, 0], pos[i, 1], length, height, lid, reach)
+        count += (mx > 0) + (my > 0) + (mx > 0 and my > 0)
+    gpos = np.empty((count, 2))
+    gvel = np.empty((count, 2))
+    source = np.empty(count, dtype=np.int64)
+    flags = np.empty(count, dtype=np.int64)
+    k = 0
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1]
+        mx, my = _mirror_axes(x, y, length, height, lid, reach)
+        if mx == 0 and my == 0:
+            continue
+        xr = -x if mx == 1 else 2.0 * length - x
+        yr = -y if my == 1 else 2.0 * height - y
+        fx = LEFT if mx == 1 else RIGHT
+        fy = BOTTOM if my == 1 else TOP
+        if mx > 0:
+            gpos[k, 0] = xr
+            gpos[k, 1] = y
+            gvel[k, 0] = -vel[i, 0]
+            gvel[k, 1] = vel[i, 1]
+            source[k] = i
+            flags[k] = fx
+            k += 1
+        if my > 0:
+            gpos[k, 0] = x
+            gpos[k, 1] = yr
+            gvel[k, 0] = vel[i, 0]
+            gvel[k, 1] = -vel[i, 1]
+            source[k] = i
+            flags[k] = fy
+            k += 1
+        if mx > 0 and my > 0:
+            gpos[k, 0] = xr
+            gpos[k, 1] = yr
+            gvel[k, 0] = -vel[i, 0]
+            gvel[k, 1] = -vel[i, 1]
+            source[k] = i
+            flags[k] = fx | fy
+            k += 1
+    return gpos, gvel, source, flags
+
+
+@njit(cache=True)
+def first_outside(pos, vel, rho, length, height):
+    """Index of the first particle that is NaN or outside the tank, else -1.
+
+    With an open lid the top is still the end of the tank: water above it
+    has spilled.
+    """
+    n = pos.shape[0]
+    for i in range(n):
+        x, y = pos[i, 0], pos[i, 1]
+        if not (
+            np.isfinite(x)
+            and np.isfinite(y)
+            and np.isfinite(vel[i, 0])
+            and np.isfinite(vel[i, 1])
+            and np.isfinite(rho[i])
+        ):
+            return i
+        if x < 0.0 or x > length or y < 0.0 or y > height:
+            return i
+    return -1

@@ -1,0 +1,25 @@
+"""Checkpoints: the complete integrator state, written atomically to HDF5."""
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+
+def write_checkpoint(path: Path, arrays: dict[str, np.ndarray], scalars: dict[str, float]):
+    path = Path(path)
+    tmp = path.with_suffix(".tmp")
+    with h5py.File(tmp, "w") as f:
+        for k, v in arrays.items():
+            f.create_dataset(k, data=v)
+        for k, v in scalars.items():
+            f.attrs[k] = v
+    os.replace(tmp, path)
+
+
+def read_checkpoint(path: Path):
+    with h5py.File(path, "r") as f:
+        arrays = {k: np.asarray(f[k][:]) for k in f}
+        scalars = dict(f.attrs)
+    return arrays, scalars

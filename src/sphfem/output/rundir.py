@@ -1,0 +1,72 @@
+"""The run folder: what is in it, and refusing to overwrite a finished run."""
+
+import json
+import shutil
+from pathlib import Path
+
+import tomli_w
+
+STATUS = "status.json"
+
+
+class RunFolderError(RuntimeError):
+    pass
+
+
+def read_status(folder: Path) -> dict | None:
+    f = Path(folder) / STATUS
+    return json.loads(f.read_text(encoding="utf-8")) if f.exists() else None
+
+
+def write_status(folder: Path, **status):
+    (Path(folder) / STATUS).write_text(json.dumps(status, indent=2) + "\n", encoding="utf-8")
+
+
+def check_folder(folder: Path, resolved_case: dict, force: bool, resume: bool):
+    """Raise RunFolderError if the folder may not be used as asked; changes nothing."""
+    folder = Path(folder)
+    status = read_status(folder)
+    has_content = folder.exists() and any(folder.iterdir())
+    if resume:
+        if status is None or not (folder / "checkpoint.h5").exists():
+            raise RunFolderError(f"{folder}: no checkpoint to resume from")
+        if status.get("state") == "finished":
+            raise RunFolderError(f"{folder}: the run is finished; nothing to resume")
+        old = tomllib_load(folder / "case.toml")
+        if old != _normalised(resolved_case):
+            raise RunFolderError(
+                f"{folder}: case differs from the one the checkpoint was made with"
+            )
+        return
+    if has_content and not force:
+        what = f"a {status['state']} run" if status else "files"
+        resumable = (folder / "checkpoint.h5").exists() and (status or {}).get(
+            "state"
+        ) != "finished"
+        hint = " (or --resume to continue it)" if resumable else ""
+        raise RunFolderError(f"{folder} already holds {what}; use --force to overwrite{hint}")
+
+
+def prepare(folder: Path, resolved_case: dict, force: bool, resume: bool) -> Path:
+    """Create or reuse the run folder; never overwrite results unless forced."""
+    folder = Path(folder)
+    check_folder(folder, resolved_case, force, resume)
+    if resume:
+        return folder
+    if folder.exists() and any(folder.iterdir()):
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "case.toml").write_text(tomli_w.dumps(_normalised(resolved_case)), encoding="utf-8")
+    return folder
+
+
+def _normalised(data: dict) -> dict:
+    import tomllib
+
+    return tomllib.loads(tomli_w.dumps(data))
+
+
+def tomllib_load(path: Path) -> dict:
+    import tomllib
+
+    return tomllib.loads(Path(path).read_text(encoding="utf-8"))

@@ -1,0 +1,61 @@
+"""Time series: one row per output time, kept in memory and appended to HDF5.
+
+The HDF5 file holds one 1-D dataset per column (h5py: f["t"][:]); each column
+carries its unit as an attribute. It is flushed after every row, so a run
+that stops keeps what it had measured. On close a CSV copy is written for
+pandas (pd.read_csv).
+"""
+
+import csv
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+
+class Series:
+    def __init__(self, columns: dict[str, str], path: Path | None = None, resume_until=None):
+        """columns: name -> unit. With resume_until, rows after that time are dropped."""
+        self.units = dict(columns)
+        self.rows: dict[str, list[float]] = {c: [] for c in columns}
+        self.path = Path(path) if path else None
+        self._h5 = None
+        if self.path is None:
+            return
+        if resume_until is not None and self.path.exists():
+            with h5py.File(self.path, "r") as f:
+                keep = np.asarray(f["t"][:]) <= resume_until + 1e-12
+                for c in columns:
+                    self.rows[c] = list(np.asarray(f[c][:])[keep])
+        self._h5 = h5py.File(self.path, "w")
+        for c, unit in columns.items():
+            d = self._h5.create_dataset(
+                c, data=np.asarray(self.rows[c], dtype=float), maxshape=(None,), chunks=(1024,)
+            )
+            d.attrs["unit"] = unit
+
+    def append(self, row: dict[str, float]):
+        for c in self.units:
+            self.rows[c].append(float(row[c]))
+        if self._h5 is not None:
+            n = len(self.rows["t"])
+            for c in self.units:
+                d = self._h5[c]
+                d.resize((n,))
+                d[n - 1] = self.rows[c][-1]
+            self._h5.flush()
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {c: np.asarray(v, dtype=float) for c, v in self.rows.items()}
+
+    def close(self):
+        if self._h5 is None:
+            return
+        self._h5.close()
+        self._h5 = None
+        with open(self.path.with_suffix(".csv"), "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow([f"{c} [{u}]" if u else c for c, u in self.units.items()])
+            cols = [self.rows[c] for c in self.units]
+            for row in zip(*cols, strict=True):
+                w.writerow([repr(v) for v in row])

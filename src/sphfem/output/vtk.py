@@ -1,0 +1,49 @@
+"""Particle snapshots as VTK unstructured grids (.vtu) with a ParaView .pvd index."""
+
+from pathlib import Path
+
+import meshio
+import numpy as np
+
+
+class Snapshots:
+    def __init__(self, folder: Path, name: str = "fluid"):
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.name = name
+        self.entries: list[tuple[float, str]] = []
+        pvd = self.folder / f"{name}.pvd"
+        if pvd.exists():  # resuming: keep the entries already written
+            import xml.etree.ElementTree as ET
+
+            for ds in ET.parse(pvd).getroot().iter("DataSet"):
+                self.entries.append((float(ds.get("timestep")), ds.get("file")))
+
+    def write(self, t: float, points: np.ndarray, data: dict[str, np.ndarray]):
+        """Write one snapshot; points (N, 2); data arrays (N,) or (N, 2)."""
+        self.entries = [e for e in self.entries if e[0] < t - 1e-12]
+        index = len(self.entries)
+        fname = f"{self.name}_{index:05d}.vtu"
+        pts3 = np.column_stack([points, np.zeros(len(points))])
+        point_data = {}
+        for k, v in data.items():
+            v = np.asarray(v)
+            point_data[k] = np.column_stack([v, np.zeros(len(v))]) if v.ndim == 2 else v
+        mesh = meshio.Mesh(
+            pts3, [("vertex", np.arange(len(points)).reshape(-1, 1))], point_data=point_data
+        )
+        meshio.write(self.folder / fname, mesh, binary=True)
+        self.entries.append((t, fname))
+        self._write_pvd()
+
+    def _write_pvd(self):
+        lines = [
+            '<?xml version="1.0"?>',
+            '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
+            "  <Collection>",
+        ]
+        lines += [
+            f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>' for t, f in self.entries
+        ]
+        lines += ["  </Collection>", "</VTKFile>", ""]
+        (self.folder / f"{self.name}.pvd").write_text("\n".join(lines), encoding="utf-8")

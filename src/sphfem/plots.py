@@ -1,0 +1,56 @@
+"""Figures of a run folder (matplotlib, no screen needed)."""
+
+from pathlib import Path
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import meshio  # noqa: E402
+
+
+def plot_run(folder, columns=None) -> list[Path]:
+    folder = Path(folder)
+    written = []
+    with h5py.File(folder / "series.h5", "r") as f:
+        t = f["t"][:]
+        if not columns:
+            columns = [c for c in f if c.startswith("eta_")] or ["kinetic"]
+        fig, axes = plt.subplots(
+            len(columns), 1, figsize=(8, 2.2 * len(columns)), sharex=True, squeeze=False
+        )
+        for ax, c in zip(axes[:, 0], columns, strict=True):
+            ax.plot(t, f[c][:], lw=1)
+            unit = f[c].attrs.get("unit", "")
+            ax.set_ylabel(f"{c} [{unit}]" if unit else c)
+            ax.grid(alpha=0.3)
+        axes[-1, 0].set_xlabel("t [s]")
+        fig.tight_layout()
+        p = folder / "series.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        written.append(p)
+    snaps = sorted((folder / "snapshots").glob("fluid_*.vtu"))
+    if snaps:
+        m = meshio.read(snaps[-1])
+        fig, ax = plt.subplots(figsize=(8, 4))
+        sc = ax.scatter(
+            m.points[:, 0],
+            m.points[:, 1],
+            c=m.point_data["pressure"],
+            s=1.5,
+            cmap="viridis",
+            linewidths=0,
+        )
+        fig.colorbar(sc, ax=ax, label="pressure [Pa]")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(snaps[-1].name)
+        fig.tight_layout()
+        p = folder / "particles.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        written.append(p)
+    return written

@@ -1,0 +1,355 @@
+"""The time loop: one case from its initial state to end_time.
+
+Each step (Monaghan's leap-frog, velocities and densities at half steps):
+
+    v^n   = v^{n-1/2} + dt_{n-1}/2 a^{n-1}           (predicted, for the rates)
+    a^n, drho^n, xsph^n = fluid rates at (r^n, v^n, rho^n) + body forces
+    dt_n  = C min(h / (c0 + |v|max), sqrt(h / |a|max))   (METHOD.md section 2)
+    v^{n+1/2} = v^{n-1/2} + (dt_{n-1} + dt_n)/2 a^n, likewise rho
+    r^{n+1}   = r^n + dt_n (v^{n+1/2} + xsph^n)
+
+Measurements at t_n use the field of step n. The loop stops with
+`SimulationUnstable` on a NaN or a particle outside the tank, after the
+outputs written so far are flushed.
+"""
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sphfem.case import Case, Harmonic, Record, lattice_points
+from sphfem.fluid.eos import compressive_energy, density_from_pressure
+from sphfem.fluid.solver import FluidParameters, FluidScheme
+from sphfem.fluid.walls import first_outside
+from sphfem.motion import (
+    HarmonicSignal,
+    RecordSignal,
+    TankMotion,
+    ZeroSignal,
+    add_body_forces,
+    frame_power,
+    read_record,
+)
+
+
+class SimulationUnstable(RuntimeError):
+    """The run went unstable; the message says when and where."""
+
+    def __init__(self, message, step, time, particle, position):
+        super().__init__(message)
+        self.step, self.time, self.particle, self.position = step, time, particle, position
+
+
+def motion_from_case(case: Case) -> TankMotion:
+    def signal(spec, scale=1.0):
+        if spec is None:
+            return ZeroSignal()
+        if isinstance(spec, Harmonic):
+            return HarmonicSignal(spec.amplitude * scale, spec.frequency, spec.phase, spec.ramp)
+        assert isinstance(spec, Record)
+        t, v = read_record(spec.file, spec.time_column, spec.value_column)
+        return RecordSignal(t, v * spec.scale * scale, spec.quantity)
+
+    m = case.motion
+    roll, pivot = ZeroSignal(), (0.0, 0.0)
+    if m.roll is not None:
+        roll = signal(m.roll.signal, math.pi / 180.0 if m.roll.unit == "deg" else 1.0)
+        pivot = tuple(m.roll.pivot)
+    return TankMotion(signal(m.x), signal(m.y), roll, pivot)
+
+
+def scheme_from_case(case: Case) -> FluidScheme:
+    s = case.scheme
+    return FluidScheme(
+        FluidParameters(
+            dx=case.resolution.spacing,
+            h=case.h,
+            rho0=case.fluid.density,
+            c0=case.sound_speed,
+            alpha=s.alpha,
+            beta=s.beta,
+            eta2=s.eta2,
+            xsph=s.xsph,
+            delta_sph=s.delta_sph,
+            tank_length=case.tank.length,
+            tank_height=case.tank.height,
+            lid=case.tank.lid,
+        )
+    )
+
+
+@dataclass
+class FluidState:
+    """Everything the integrator carries from one step to the next."""
+
+    t: float
+    step: int
+    pos: np.ndarray  # r^n
+    vel: np.ndarray  # v^{n-1/2}
+    rho: np.ndarray  # rho^{n-1/2}
+    mass: np.ndarray
+    acc_prev: np.ndarray  # a^{n-1}
+    drho_prev: np.ndarray
+    dt_prev: float = 0.0
+    frame_work: float = 0.0
+
+    ARRAYS = ("pos", "vel", "rho", "mass", "acc_prev", "drho_prev")
+    SCALARS = ("t", "step", "dt_prev", "frame_work")
+
+    def predicted(self):
+        """(v^n, rho^n) from the half-step values."""
+        half = 0.5 * self.dt_prev
+        return self.vel + half * self.acc_prev, self.rho + half * self.drho_prev
+
+
+def initial_state(case: Case) -> FluidState:
+    """Particles on the lattice, at rest, with hydrostatic density below each block's top."""
+    pos = lattice_points(case)
+    rho0, c0, dx = case.fluid.density, case.sound_speed, case.resolution.spacing
+    top = np.zeros(len(pos))
+    for b in case.fluid.blocks:
+        inside = (
+            (pos[:, 0] > b.x[0])
+            & (pos[:, 0] < b.x[1])
+            & (pos[:, 1] > b.y[0])
+            & (pos[:, 1] < b.y[1])
+        )
+        top[inside] = np.maximum(top[inside], b.y[1])
+    rho = density_from_pressure(rho0 * case.gravity * (top - pos[:, 1]), rho0, c0)
+    n = len(pos)
+    return FluidState(
+        t=0.0,
+        step=0,
+        pos=pos,
+        vel=np.zeros((n, 2)),
+        rho=rho,
+        mass=rho * dx * dx,
+        acc_prev=np.zeros((n, 2)),
+        drho_prev=np.zeros(n),
+    )
+
+
+@dataclass
+class Result:
+    series: dict[str, np.ndarray]
+    state: FluidState
+    out: Path | None = None
+    wall_time: float = 0.0
+    steps: int = 0
+    particles: int = 0
+    info: dict = field(default_factory=dict)
+
+
+class Simulation:
+    """One run of a case. Build it, optionally adjust `state`, then `run()`."""
+
+    def __init__(self, case: Case):
+        self.case = case
+        self.scheme = scheme_from_case(case)
+        self.motion = motion_from_case(case)
+        self.state = initial_state(case)
+        self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
+            -1, 2
+        )
+        self.surface_x = np.array(list(case.probes.surface.values()), dtype=float)
+        self.energy0 = None
+
+    # -- one step ------------------------------------------------------------------
+    def fluid_rates(self, state: FluidState, kin):
+        """Field and rates at t_n, body forces included."""
+        g, pv = self.case.gravity, self.motion.pivot
+        vel_n, rho_n = state.predicted()
+        body = self.motion.uniform_body_force(kin, g)
+        fld = self.scheme.field(state.pos, vel_n, rho_n, state.mass, body)
+        acc, drho, xsph = self.scheme.rates(fld)
+        add_body_forces(acc, state.pos, vel_n, body[0], body[1], kin.omega, kin.alpha, pv[0], pv[1])
+        return fld, vel_n, rho_n, acc, drho, xsph
+
+    def time_step(self, vel_n, acc):
+        p = self.scheme.p
+        vmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", vel_n, vel_n), initial=0.0)))
+        amax = math.sqrt(float(np.max(np.einsum("ij,ij->i", acc, acc), initial=0.0)))
+        dt = p.h / (p.c0 + vmax)
+        if amax > 0.0:
+            dt = min(dt, math.sqrt(p.h / amax))
+        return self.case.scheme.cfl * dt
+
+    def integrate(self, state: FluidState, acc, drho, xsph, dt, power) -> FluidState:
+        kick = 0.5 * (state.dt_prev + dt)
+        vel = state.vel + kick * acc
+        rho = state.rho + kick * drho
+        pos = state.pos + dt * (vel + xsph)
+        return FluidState(
+            t=state.t + dt,
+            step=state.step + 1,
+            pos=pos,
+            vel=vel,
+            rho=rho,
+            mass=state.mass,
+            acc_prev=acc,
+            drho_prev=drho,
+            dt_prev=dt,
+            frame_work=state.frame_work + power * dt,
+        )
+
+    def check(self, state: FluidState):
+        L, H = self.case.tank.length, self.case.tank.height
+        i = first_outside(state.pos, state.vel, state.rho, L, H)
+        if i < 0:
+            return
+        x, y = state.pos[i]
+        if not np.all(np.isfinite([x, y, *state.vel[i], state.rho[i]])):
+            what = "became NaN/inf"
+        elif y > H:
+            what = "left the tank over the top" + (
+                "" if self.case.tank.lid else " (open lid: spill)"
+            )
+        else:
+            what = "left the tank through a wall"
+        raise SimulationUnstable(
+            f"unstable at step {state.step}, t = {state.t:.6g} s: particle {i} {what} "
+            f"at (x, y) = ({x:.6g}, {y:.6g}) m",
+            state.step,
+            state.t,
+            int(i),
+            (float(x), float(y)),
+        )
+
+    # -- measurements --------------------------------------------------------------
+    def series_columns(self) -> dict[str, str]:
+        cols = {
+            "t": "s",
+            "dt": "s",
+            "step": "",
+            "particles": "",
+            "x_tank": "m",
+            "y_tank": "m",
+            "vx_tank": "m/s",
+            "vy_tank": "m/s",
+            "ax_tank": "m/s^2",
+            "ay_tank": "m/s^2",
+            "roll": "rad",
+            "roll_rate": "rad/s",
+            "roll_acc": "rad/s^2",
+            "kinetic": "J/m",
+            "potential": "J/m",
+            "compressive": "J/m",
+            "frame_work": "J/m",
+            "dissipated": "J/m",
+            "max_speed": "m/s",
+            "max_density_error": "",
+        }
+        cols |= {f"p_{n}": "Pa" for n in self.case.probes.pressure}
+        cols |= {f"eta_{n}": "m" for n in self.case.probes.surface}
+        return cols
+
+    def measure(self, state, kin, fld, vel_n, rho_n, dt) -> dict[str, float]:
+        m, rho0, c0 = state.mass, self.case.fluid.density, self.case.sound_speed
+        (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
+        kinetic = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", vel_n, vel_n)))
+        potential = -float(np.sum(m * (gx * state.pos[:, 0] + gy * state.pos[:, 1])))
+        compressive = compressive_energy(rho_n, m, rho0, c0)
+        energy = kinetic + potential + compressive
+        if self.energy0 is None:
+            self.energy0 = energy - state.frame_work
+        row = {
+            "t": state.t,
+            "dt": dt,
+            "step": state.step,
+            "particles": len(m),
+            "x_tank": kin.x,
+            "y_tank": kin.y,
+            "vx_tank": kin.vx,
+            "vy_tank": kin.vy,
+            "ax_tank": kin.ax,
+            "ay_tank": kin.ay,
+            "roll": kin.theta,
+            "roll_rate": kin.omega,
+            "roll_acc": kin.alpha,
+            "kinetic": kinetic,
+            "potential": potential,
+            "compressive": compressive,
+            "frame_work": state.frame_work,
+            "dissipated": state.frame_work - (energy - self.energy0),
+            "max_speed": math.sqrt(float(np.max(np.einsum("ij,ij->i", vel_n, vel_n)))),
+            "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
+        }
+        for name, p in zip(
+            self.case.probes.pressure, self.scheme.pressure(fld, self.pressure_points), strict=True
+        ):
+            row[f"p_{name}"] = p
+        for name, e in zip(
+            self.case.probes.surface, self.scheme.surface(fld, self.surface_x), strict=True
+        ):
+            row[f"eta_{name}"] = e
+        return row
+
+    def frame_power(self, state, kin, vel_n):
+        g, pv = self.case.gravity, self.motion.pivot
+        fx, fy = self.motion.uniform_body_force(kin, g)
+        (gx, gy), (dgx, dgy) = self.motion.gravity_in_frame(kin, g)
+        return frame_power(
+            state.pos,
+            vel_n,
+            state.mass,
+            fx - gx,
+            fy - gy,
+            kin.omega,
+            kin.alpha,
+            pv[0],
+            pv[1],
+            dgx,
+            dgy,
+        )
+
+    # -- the loop --------------------------------------------------------------------
+    def run(self, out=None, force=False, resume=False, progress=None) -> Result:
+        """Run to end_time. With `out`, write series, snapshots, checkpoints there."""
+        from sphfem.output.runner import Outputs  # the loop drives outputs, physics does not
+
+        case = self.case
+        outputs = Outputs(self, out, force=force, resume=resume)
+        state = outputs.start_state(self.state)
+        wall0 = time.perf_counter()
+        steps0 = state.step
+        try:
+            while True:
+                kin = self.motion.kinematics(state.t)
+                fld, vel_n, rho_n, acc, drho, xsph = self.fluid_rates(state, kin)
+                finished = state.t >= case.end_time - 1e-12
+                dt = 0.0 if finished else min(self.time_step(vel_n, acc), case.end_time - state.t)
+                outputs.at_step(state, kin, fld, vel_n, rho_n, dt, final=finished)
+                if finished:
+                    break
+                power = self.frame_power(state, kin, vel_n)
+                state = self.integrate(state, acc, drho, xsph, dt, power)
+                self.check(state)
+                outputs.after_step(state)
+                if progress is not None:
+                    progress(state)
+        except SimulationUnstable as exc:
+            outputs.close(failed=str(exc))
+            self.state = state
+            raise
+        except BaseException as exc:
+            outputs.close(failed=f"interrupted: {exc!r}")
+            self.state = state
+            raise
+        outputs.close()
+        self.state = state
+        return Result(
+            series=outputs.series.arrays(),
+            state=state,
+            out=outputs.folder,
+            wall_time=time.perf_counter() - wall0,
+            steps=state.step - steps0,
+            particles=len(state.mass),
+        )
+
+
+def run(case: Case, out=None, force=False, resume=False, progress=None) -> Result:
+    """Run a case; see `Simulation.run`."""
+    return Simulation(case).run(out=out, force=force, resume=resume, progress=progress)
