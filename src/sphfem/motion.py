@@ -38,8 +38,10 @@ class ZeroSignal(Signal):
 class HarmonicSignal(Signal):
     """s(t) = r(t) A sin(2 pi f t + phase), with an optional smooth ramp r(t).
 
-    The ramp r = (1 - cos(pi t / T_ramp)) / 2 for t < T_ramp, then 1, starts the
-    motion without a jump in acceleration.
+    The ramp r = 10 tau^3 - 15 tau^4 + 6 tau^5 (tau = t / T_ramp) for t < T_ramp,
+    then 1, has r' = r'' = 0 at both ends: the motion starts from rest and
+    without a jump in acceleration.
+
     """
 
     amplitude: float
@@ -56,13 +58,12 @@ class HarmonicSignal(Signal):
             -self.amplitude * w * w * np.sin(arg),
         )
         if self.ramp > 0.0 and t < self.ramp:
-            k = np.pi / self.ramp
-            r, dr, ddr = (
-                0.5 * (1 - np.cos(k * t)),
-                0.5 * k * np.sin(k * t),
-                0.5 * k * k * np.cos(k * t),
-            )
-            return r * s, dr * s + r * ds, ddr * s + 2 * dr * ds + r * dds
+            T, tau = self.ramp, t / self.ramp
+            r = tau**3 * (10 - 15 * tau + 6 * tau**2)
+            dr = 30 * tau**2 * (1 - tau) ** 2 / T
+            ddr = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
+            return (float(r * s), float(dr * s + r * ds), float(ddr * s + 2 * dr * ds + r * dds))
+
         return float(s), float(ds), float(dds)
 
 

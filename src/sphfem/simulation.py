@@ -23,7 +23,7 @@ import numpy as np
 from sphfem.case import Case, Harmonic, Record, lattice_points
 from sphfem.fluid.eos import compressive_energy, density_from_pressure
 from sphfem.fluid.solver import FluidParameters, FluidScheme
-from sphfem.fluid.walls import first_outside
+from sphfem.fluid.walls import first_outside, reflect_into_tank
 from sphfem.motion import (
     HarmonicSignal,
     RecordSignal,
@@ -43,7 +43,18 @@ class SimulationUnstable(RuntimeError):
         self.step, self.time, self.particle, self.position = step, time, particle, position
 
 
+def land_on(event: float, t: float, dt: float) -> float:
+    """Shorten dt so that steps land exactly on the next output time (never below dt/2)."""
+    remaining = event - t
+    if remaining <= dt:
+        return remaining
+    if remaining < 2.0 * dt:
+        return 0.5 * remaining
+    return dt
+
+
 def motion_from_case(case: Case) -> TankMotion:
+
     def signal(spec, scale=1.0):
         if spec is None:
             return ZeroSignal()
@@ -95,9 +106,10 @@ class FluidState:
     drho_prev: np.ndarray
     dt_prev: float = 0.0
     frame_work: float = 0.0
+    wall_reflections: int = 0
 
     ARRAYS = ("pos", "vel", "rho", "mass", "acc_prev", "drho_prev")
-    SCALARS = ("t", "step", "dt_prev", "frame_work")
+    SCALARS = ("t", "step", "dt_prev", "frame_work", "wall_reflections")
 
     def predicted(self):
         """(v^n, rho^n) from the half-step values."""
@@ -182,6 +194,10 @@ class Simulation:
         vel = state.vel + kick * acc
         rho = state.rho + kick * drho
         pos = state.pos + dt * (vel + xsph)
+        tank = self.case.tank
+        bounced = reflect_into_tank(
+            pos, vel, tank.length, tank.height, tank.lid, 0.5 * self.case.resolution.spacing
+        )
         return FluidState(
             t=state.t + dt,
             step=state.step + 1,
@@ -193,6 +209,7 @@ class Simulation:
             drho_prev=drho,
             dt_prev=dt,
             frame_work=state.frame_work + power * dt,
+            wall_reflections=state.wall_reflections + bounced,
         )
 
     def check(self, state: FluidState):
@@ -222,7 +239,7 @@ class Simulation:
     def series_columns(self) -> dict[str, str]:
         cols = {
             "t": "s",
-            "dt": "s",
+            "dt": "s",  # the step that led to this row
             "step": "",
             "particles": "",
             "x_tank": "m",
@@ -241,12 +258,13 @@ class Simulation:
             "dissipated": "J/m",
             "max_speed": "m/s",
             "max_density_error": "",
+            "wall_reflections": "",
         }
         cols |= {f"p_{n}": "Pa" for n in self.case.probes.pressure}
         cols |= {f"eta_{n}": "m" for n in self.case.probes.surface}
         return cols
 
-    def measure(self, state, kin, fld, vel_n, rho_n, dt) -> dict[str, float]:
+    def measure(self, state, kin, fld, vel_n, rho_n) -> dict[str, float]:
         m, rho0, c0 = state.mass, self.case.fluid.density, self.case.sound_speed
         (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
         kinetic = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", vel_n, vel_n)))
@@ -257,7 +275,7 @@ class Simulation:
             self.energy0 = energy - state.frame_work
         row = {
             "t": state.t,
-            "dt": dt,
+            "dt": state.dt_prev,
             "step": state.step,
             "particles": len(m),
             "x_tank": kin.x,
@@ -276,7 +294,9 @@ class Simulation:
             "dissipated": state.frame_work - (energy - self.energy0),
             "max_speed": math.sqrt(float(np.max(np.einsum("ij,ij->i", vel_n, vel_n)))),
             "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
+            "wall_reflections": state.wall_reflections,
         }
+
         for name, p in zip(
             self.case.probes.pressure, self.scheme.pressure(fld, self.pressure_points), strict=True
         ):
@@ -320,12 +340,14 @@ class Simulation:
                 kin = self.motion.kinematics(state.t)
                 fld, vel_n, rho_n, acc, drho, xsph = self.fluid_rates(state, kin)
                 finished = state.t >= case.end_time - 1e-12
-                dt = 0.0 if finished else min(self.time_step(vel_n, acc), case.end_time - state.t)
-                outputs.at_step(state, kin, fld, vel_n, rho_n, dt, final=finished)
+                outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
+
                 if finished:
                     break
+                dt = land_on(outputs.next_event(case.end_time), state.t, self.time_step(vel_n, acc))
                 power = self.frame_power(state, kin, vel_n)
                 state = self.integrate(state, acc, drho, xsph, dt, power)
+
                 self.check(state)
                 outputs.after_step(state)
                 if progress is not None:

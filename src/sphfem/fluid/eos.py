@@ -26,6 +26,11 @@ def pressure_and_sound(rho, rho0, c0):
     return p, c
 
 
+def tait_pressure(rho, rho0, c0):
+    """P(rho) for arrays."""
+    return tait_b(rho0, c0) * ((np.asarray(rho) / rho0) ** GAMMA - 1.0)
+
+
 def density_from_pressure(p, rho0, c0):
     """Inverse of the Tait equation."""
     return rho0 * (1.0 + np.asarray(p) / tait_b(rho0, c0)) ** (1.0 / GAMMA)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sphfem.fluid.eos import pressure_and_sound
+from sphfem.fluid.eos import density_from_pressure, pressure_and_sound, tait_pressure
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
 from sphfem.fluid.neighbours import CellGrid, sort_into_cells
@@ -74,7 +74,13 @@ class FluidScheme:
         )
         all_pos = np.concatenate([pos, gpos])
         order, cell_start = sort_into_cells(all_pos, g.x0, g.y0, g.cell_size, g.nx, g.ny)
-        all_rho = np.concatenate([rho, rho[src]])[order]
+        # Ghost pressure: the source's pressure continued with the hydrostatic
+        # gradient grad P = rho b across the wall (the free-slip wall's
+        # dynamic condition dP/dn = rho b.n), not a plain copy.
+        b = np.asarray(body, dtype=float)
+        src_p = tait_pressure(rho[src], p.rho0, p.c0)
+        ghost_rho = density_from_pressure(src_p + rho[src] * ((gpos - pos[src]) @ b), p.rho0, p.c0)
+        all_rho = np.concatenate([rho, ghost_rho])[order]
         pres, sound = pressure_and_sound(all_rho, p.rho0, p.c0)
         if p.delta_sph > 0.0:
             d = rho - p.rho0 * (pos @ np.asarray(body)) / p.c0**2

@@ -86,6 +86,39 @@ def mirror_ghosts(pos, vel, length, height, lid, reach):
 
 
 @njit(cache=True)
+def reflect_into_tank(pos, vel, length, height, lid, max_depth):
+    """Bounce particles that crossed a wall back in (specular: position mirrored,
+    normal velocity reversed), in place: the kinematic side of a free-slip wall.
+
+    Mirror ghosts repel a particle only while it has pressure; a particle of
+    near-zero pressure (a thin surge front) can sink through the wall plane.
+    A stable step moves a particle by a small part of h, so a crossing deeper
+    than `max_depth` is not reflected: `first_outside` reports it.
+    Returns the number of reflections.
+    """
+    count = 0
+    for i in range(pos.shape[0]):
+        x, y = pos[i, 0], pos[i, 1]
+        if -max_depth < x < 0.0:
+            pos[i, 0] = -x
+            vel[i, 0] = -vel[i, 0]
+            count += 1
+        elif length < x < length + max_depth:
+            pos[i, 0] = 2.0 * length - x
+            vel[i, 0] = -vel[i, 0]
+            count += 1
+        if -max_depth < y < 0.0:
+            pos[i, 1] = -y
+            vel[i, 1] = -vel[i, 1]
+            count += 1
+        elif lid and height < y < height + max_depth:
+            pos[i, 1] = 2.0 * height - y
+            vel[i, 1] = -vel[i, 1]
+            count += 1
+    return count
+
+
+@njit(cache=True)
 def first_outside(pos, vel, rho, length, height):
     """Index of the first particle that is NaN or outside the tank, else -1.
 

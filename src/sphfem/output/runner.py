@@ -71,10 +71,18 @@ class Outputs:
     def _advance(t, nxt, dt):
         return nxt + dt * max(1, math.floor((t - nxt + EPS) / dt) + 1)
 
-    def at_step(self, state, kin, fld, vel_n, rho_n, dt, final):
+    def next_event(self, end_time):
+        """The next time a series row, snapshot or the end is due."""
+        nxt = min(self.next_series, end_time)
+        if self.snapshots is not None:
+            nxt = min(nxt, self.next_snap)
+        return nxt
+
+    def at_step(self, state, kin, fld, vel_n, rho_n, final):
         t = state.t
         if self._due(t, self.next_series, final):
-            self.series.append(self.sim.measure(state, kin, fld, vel_n, rho_n, dt))
+            self.series.append(self.sim.measure(state, kin, fld, vel_n, rho_n))
+
             self.next_series = self._advance(t, self.next_series, self.series_dt)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
             p = self.sim.scheme.p

@@ -1,0 +1,39 @@
+"""Shared helpers: small cases built as data, the way a case file would be."""
+
+import numpy as np
+import pytest
+
+from sphfem.case import case_from_dict, merge
+
+# The headline tank (METHOD.md section 1): L = 0.30 m, water depth 0.10 m.
+TANK_L, WATER_H = 0.30, 0.10
+
+
+def tank_case(**extra):
+    """The headline tank at the coarse test spacing dx = 5 mm (1,200 particles)."""
+    base = {
+        "end_time": 0.1,
+        "tank": {"length": TANK_L, "height": 0.2},
+        "fluid": {"blocks": [{"x": [0.0, TANK_L], "y": [0.0, WATER_H]}]},
+        "resolution": {"spacing": 0.005},
+        "output": {"series_interval": 0.005},
+    }
+    return case_from_dict(merge(base, extra))
+
+
+def zero_crossings(t, e):
+    """Times where e changes sign, linearly interpolated."""
+    s = np.signbit(e)
+    k = np.nonzero(s[:-1] != s[1:])[0]
+    return t[k] - e[k] * (t[k + 1] - t[k]) / (e[k + 1] - e[k])
+
+
+@pytest.fixture
+def small_case():
+    return tank_case
+
+
+def sloshing_frequencies(length, depth, n, g=9.81):
+    """Linear sloshing frequencies [rad/s] of a 2D rectangular tank, modes n."""
+    k = np.asarray(n) * np.pi / length
+    return np.sqrt(g * k * np.tanh(k * depth))

@@ -1,0 +1,95 @@
+"""Case files: every named error is raised before any work, with the field in its message."""
+
+from pathlib import Path
+
+import pytest
+
+from sphfem.case import CaseError, load_case
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+GOOD = """
+name = "t"
+end_time = 0.1
+[tank]
+length = 0.3
+height = 0.2
+[fluid]
+[[fluid.blocks]]
+x = [0.0, 0.3]
+y = [0.0, 0.1]
+[resolution]
+spacing = 0.005
+"""
+
+
+def write(tmp_path, text, name="case.toml"):
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def error_of(tmp_path, text):
+    with pytest.raises(CaseError) as exc:
+        load_case(write(tmp_path, text))
+    return str(exc.value)
+
+
+def test_good_case_loads_with_defaults(tmp_path):
+    case = load_case(write(tmp_path, GOOD))
+    assert case.scheme.alpha == 0.2 and case.scheme.beta == 1.0 and case.scheme.xsph == 0.05
+    assert case.scheme.delta_sph == 0.0
+    assert case.h == pytest.approx(1.33 * 0.005)
+    # c0 default: 10 sqrt(2 g H) for H = 0.1 m
+    assert case.sound_speed == pytest.approx(10 * (2 * 9.81 * 0.1) ** 0.5)
+
+
+def test_unknown_key_is_named(tmp_path):
+    msg = error_of(tmp_path, GOOD.replace("spacing = 0.005", "spacing = 0.005\nspaceing = 1"))
+    assert "resolution.spaceing: unknown key" in msg
+
+
+def test_negative_spacing_is_named_with_range(tmp_path):
+    msg = error_of(tmp_path, GOOD.replace("spacing = 0.005", "spacing = -0.005"))
+    assert "resolution.spacing" in msg and "greater than 0" in msg
+
+
+def test_water_outside_tank_is_named(tmp_path):
+    msg = error_of(tmp_path, GOOD.replace("x = [0.0, 0.3]", "x = [0.0, 0.4]"))
+    assert "fluid.blocks[0].x = [0.0, 0.4]: water outside the tank" in msg
+    assert "0 <= x <= 0.3" in msg
+
+
+def test_missing_record_file_is_named(tmp_path):
+    text = GOOD + '[motion.x]\ntype = "record"\nfile = "nowhere.dat"\n'
+    msg = error_of(tmp_path, text)
+    assert "motion.x.record.file" in msg and "record file not found" in msg
+    assert "nowhere.dat" in msg
+
+
+def test_record_shorter_than_the_run_is_named(tmp_path):
+    write(tmp_path, "0 0\n0.01 0\n0.02 0\n0.03 0\n", "short.dat")
+    text = GOOD + '[motion.x]\ntype = "record"\nfile = "short.dat"\n'
+    msg = error_of(tmp_path, text)
+    assert "motion.x.file" in msg and "before end_time" in msg
+
+
+def test_scheme_parameter_out_of_range_is_named(tmp_path):
+    msg = error_of(tmp_path, GOOD + "[scheme]\ncfl = 1.5\n")
+    assert "scheme.cfl" in msg and "less than or equal to 1" in msg
+
+
+def test_probe_outside_tank_is_named(tmp_path):
+    msg = error_of(tmp_path, GOOD + "[probes.pressure]\nlid = [0.1, 0.5]\n")
+    assert "probes.pressure.lid" in msg and "outside the tank" in msg
+
+
+def test_missing_case_file():
+    with pytest.raises(CaseError, match="case file not found"):
+        load_case("/nonexistent/case.toml")
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_examples_are_valid(path):
+    case = load_case(path)
+    assert case.end_time > 0

@@ -1,0 +1,192 @@
+"""The fluid solver against analytic solutions and experiments (coarse resolutions).
+
+Every case here is the paper's scheme (alpha = 0.2, beta = 1, eta^2 = 0.001,
+XSPH 0.05, no density filter) unless a test says otherwise.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sphfem import Simulation
+from sphfem.case import case_from_dict
+from tests.conftest import TANK_L, WATER_H, sloshing_frequencies, tank_case, zero_crossings
+
+DATA = Path(__file__).parent / "data"
+RHO, G = 1000.0, 9.81
+
+
+def test_hydrostatic_tank_settles_to_rho_g_h():
+    case = tank_case(
+        end_time=1.0,
+        probes={"pressure": {"bottom": [0.15, 0.0], "corner": [0.0, 0.0], "mid": [0.15, 0.05]}},
+    )
+    s = Simulation(case).run().series
+    late = s["t"] > 0.7
+    p_bottom = s["p_bottom"][late].mean()
+    # measured: 0.987 rho g H. The 1.3 % deficit is the cubic spline's gradient
+    # error on a lattice at h = 1.33 dx (sum V r grad W = 1.013, test_kernel), so it
+    # does not shrink with dx at fixed h/dx.
+    assert abs(p_bottom / (RHO * G * WATER_H) - 1) < 0.03
+    assert abs(s["p_corner"][late].mean() / (RHO * G * WATER_H) - 1) < 0.03
+    assert abs(s["p_mid"][late].mean() / (RHO * G * WATER_H / 2) - 1) < 0.03
+    # nothing moved out of place: no wall contact, all particles kept
+    assert s["wall_reflections"][-1] == 0
+    assert np.all(s["particles"] == s["particles"][0])
+    # the start-up transient is an acoustic oscillation, tiny and decaying
+    early = s["t"] < 0.3
+    assert s["kinetic"].max() < 1e-6 * s["potential"][0]
+    assert s["kinetic"][late].mean() < 0.7 * s["kinetic"][early].mean()
+
+    # unforced: the mechanical energy only decreases (dissipation >= 0, to round-off)
+    assert s["dissipated"].min() > -1e-6 * abs(s["potential"][0])
+
+
+@pytest.mark.parametrize("dataset", ["a2.25in", "a1.125in"])
+def test_dam_break_front_against_martin_moyce(dataset):
+    """Collapse of a column a x 2a (a = 2.25 in), 20 particles across a.
+
+    The SPH front leads the experiment, as free-slip SPH does in the literature
+    (the experiment's gate release and bed friction delay it). Measured at
+    a/dx = 20 over 0.8 <= T <= 4.5: lead 4.8-14.4 %, mean 10.0 % (a2.25in data)
+    and 3.3-16.4 %, mean 8.8 % (a1.125in). The test bounds the mean lead to
+    0-15 % and every point to -5..+20 % (the digitised data carry 1-2 %).
+
+    """
+    a = 0.05715
+    ref = np.loadtxt(DATA / f"martin_moyce1952_{dataset}.dat")
+    ref = ref[ref[:, 0] <= 4.5]
+    scale = np.sqrt(a / (2 * G))  # t = T * sqrt(a / 2g)
+    case = case_from_dict(
+        {
+            "end_time": 4.5 * scale,
+            "tank": {"length": 8 * a, "height": 3 * a},
+            "fluid": {"blocks": [{"x": [0, a], "y": [0, 2 * a]}]},
+            "resolution": {"spacing": a / 20},
+        }
+    )
+    sim = Simulation(case)
+    times, fronts = [], []
+    sim.run(progress=lambda st: (times.append(st.t), fronts.append(st.pos[:, 0].max())))
+    front = (np.array(fronts) + 0.5 * case.resolution.spacing) / a  # leading particle's edge
+    z = np.interp(ref[:, 0], np.array(times) / scale, front)
+    lead = z / ref[:, 1] - 1
+    print(f"{dataset}: lead per point {np.round(100 * lead, 1)} %, mean {100 * lead.mean():.1f} %")
+    assert 0.0 < lead.mean() < 0.15
+    assert np.all((lead > -0.05) & (lead < 0.20))
+
+
+def test_free_sloshing_first_mode_period():
+    """Mode 1 of the headline tank, started with its linear velocity field.
+
+    phi = B cos(kx) cosh(ky) gives eta = a cos(kx) sin(wt); a = 3 mm. The period
+    from the zero crossings of eta at the left wall must be within 3 % of linear
+    theory, f1 = 1.4253 Hz (analytic_checks.txt). Measured at dx = 5 mm: -1.9 %.
+    """
+    case = tank_case(
+        end_time=2.2, probes={"surface": {"left": 0.0}}, output={"series_interval": 0.002}
+    )
+    sim = Simulation(case)
+    k = np.pi / TANK_L
+    w = sloshing_frequencies(TANK_L, WATER_H, 1)
+    assert abs(w / (2 * np.pi) - 1.4253) < 1e-4  # the reference value
+    b = 0.003 * w / (k * np.sinh(k * WATER_H))
+    x, y = sim.state.pos.T
+    sim.state.vel[:, 0] = -b * k * np.sin(k * x) * np.cosh(k * y)
+    sim.state.vel[:, 1] = b * k * np.cos(k * x) * np.sinh(k * y)
+    s = sim.run().series
+    eta = s["eta_left"] - s["eta_left"][0]
+    crossings = zero_crossings(s["t"], eta)[1:]  # drop the crossing at t = 0
+    period = 2 * np.mean(np.diff(crossings))
+    error = period * w / (2 * np.pi) - 1
+    print(f"period {period:.4f} s, theory {2 * np.pi / w:.4f} s, error {100 * error:.2f} %")
+    assert len(crossings) >= 5
+    assert abs(error) < 0.03
+    # the first upswing is the initial amplitude (a = 3 mm), less the artificial damping
+    assert 0.0025 < np.max(eta[s["t"] < crossings[0]]) < 0.0031
+
+
+def linear_sway_response(x, amplitude, omega, length, depth, g=G, modes=400):
+    """Steady free-surface elevation amplitude at x for sway x_g = A sin(w t), w < w1.
+
+    Linear potential theory in the tank frame: eta(x, t) = (A w^2 / g) sin(w t)
+    sum_{n odd} a_n cos(k_n x) w_n^2 / (w_n^2 - w^2), a_n = -4L / (n pi)^2,
+    the cosine series of x - L/2. Returns the coefficient of sin(w t).
+    """
+    n = np.arange(1, 2 * modes, 2)
+    k = n * np.pi / length
+    wn2 = g * k * np.tanh(k * depth)
+    a_n = -4 * length / (n * np.pi) ** 2
+    return amplitude * omega**2 / g * np.sum(a_n * np.cos(k * x) * wn2 / (wn2 - omega**2))
+
+
+def test_forced_sway_below_resonance_matches_linear_theory():
+    """Sway A = 10 mm at f = 0.7 Hz (0.49 f1), ramped over two periods.
+
+    The response at both walls, fitted at the forcing frequency over the last
+    three periods, must match linear theory within 10 % in amplitude and be in
+    phase with it. Theory: 3.74 mm. Measured at dx = 5 mm, c0 = 10 m/s: -7.1 %
+    (left), -7.0 % (right). The deficit grows with the artificial viscosity
+    (alpha c0 h): -2.8 % with alpha = 0.02, -9.3 % with c0 = 20 m/s.
+    """
+    f, A = 0.7, 0.01
+    period = 1 / f
+    end = 5.5 * period
+    case = tank_case(
+        end_time=end,
+        fluid={"sound_speed": 10.0},
+        motion={"x": {"type": "harmonic", "amplitude": A, "frequency": f, "ramp": 2 * period}},
+        probes={"surface": {"left": 0.0, "right": TANK_L}},
+    )
+    s = Simulation(case).run().series
+    w = 2 * np.pi * f
+    late = s["t"] >= end - 3 * period
+    t = s["t"][late]
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    for probe, x in (("left", 0.0), ("right", TANK_L)):
+        coef = np.linalg.lstsq(basis, s[f"eta_{probe}"][late] - WATER_H, rcond=None)[0]
+        theory = linear_sway_response(x, A, w, TANK_L, WATER_H)
+        print(
+            f"{probe}: sin {coef[0] * 1e3:.3f} mm, cos {coef[1] * 1e3:.3f} mm, "
+            f"theory {theory * 1e3:.3f} mm, error {100 * (coef[0] / theory - 1):.1f} %"
+        )
+        assert abs(coef[0] / theory - 1) < 0.10
+        assert abs(coef[1]) < 0.1 * abs(theory)  # no phase lag below resonance
+
+
+def test_slow_roll_reaches_the_tilted_hydrostatic_surface(tmp_path):
+    """Roll the tank to 10 degrees about its bottom centre from a record file.
+
+    The roll angle rises smoothly over 2 s (about three sloshing periods) and
+    is then held for 1.5 s. The free surface must end level in the inertial
+    frame: slope -tan(10 deg) in the tank frame within 3 %, and the mean level
+    unchanged (volume). Measured at dx = 5 mm: slope error 0.2 %.
+    """
+    t = np.linspace(0, 3.5, 351)
+    angle = np.where(t < 2.0, 10.0 * 0.5 * (1 - np.cos(np.pi * t / 2.0)), 10.0)
+    record = tmp_path / "roll.dat"
+    np.savetxt(
+        record, np.column_stack([t, angle]), delimiter=",", header="time [s], roll angle [deg]"
+    )
+    case = tank_case(
+        end_time=3.5,
+        motion={
+            "roll": {
+                "pivot": [0.15, 0.0],
+                "unit": "deg",
+                "signal": {"type": "record", "file": str(record)},
+            }
+        },
+        probes={"surface": {"a": 0.05, "b": 0.25, "c": 0.15}},
+        output={"series_interval": 0.01},
+    )
+    s = Simulation(case).run().series
+    assert abs(s["roll"][-1] - np.radians(10.0)) < 1e-9
+    late = s["t"] > 3.0
+    eta = {k: s[f"eta_{k}"][late].mean() for k in "abc"}
+    slope = (eta["b"] - eta["a"]) / 0.20
+    expected = -np.tan(np.radians(10.0))
+    print(f"slope {slope:.5f}, expected {expected:.5f}, error {100 * (slope / expected - 1):.2f} %")
+    assert abs(slope / expected - 1) < 0.03
+    assert abs(eta["c"] - WATER_H) < 0.001

@@ -1,0 +1,123 @@
+"""Running a case: outputs, overwrite refusal, instability stop, resume, determinism."""
+
+import json
+
+import h5py
+import meshio
+import numpy as np
+import pytest
+import tomli_w
+from typer.testing import CliRunner
+
+from sphfem import Simulation, SimulationUnstable, load_case
+from sphfem.cli import app
+from tests.conftest import tank_case
+
+CASE = {
+    "name": "tiny",
+    "end_time": 0.06,
+    "tank": {"length": 0.3, "height": 0.2},
+    "fluid": {"blocks": [{"x": [0.0, 0.3], "y": [0.0, 0.1]}]},
+    "resolution": {"spacing": 0.01},
+    "motion": {"x": {"type": "harmonic", "amplitude": 0.01, "frequency": 2.4}},
+    "probes": {"pressure": {"bottom": [0.15, 0.0]}, "surface": {"left": 0.0}},
+    "output": {"series_interval": 0.01, "snapshot_interval": 0.02, "checkpoint_interval": 0.02},
+}
+
+
+@pytest.fixture
+def case_file(tmp_path):
+    p = tmp_path / "tiny.toml"
+    p.write_text(tomli_w.dumps(CASE), encoding="utf-8")
+    return p
+
+
+def test_cli_run_writes_series_snapshots_and_resolved_case(case_file, tmp_path):
+    out = tmp_path / "out"
+    res = CliRunner().invoke(app, ["run", str(case_file), "--out", str(out), "--quiet"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(out / "series.h5") as f:
+        t = f["t"][:]
+        assert f["p_bottom"].attrs["unit"] == "Pa"
+        assert np.allclose(t, np.linspace(0, 0.06, 7), atol=2e-4)  # one row per 10 ms
+        # the tank motion column is the harmonic ground motion at the row times
+        assert np.allclose(f["x_tank"][:], 0.01 * np.sin(2 * np.pi * 2.4 * t), atol=1e-12)
+    header = (out / "series.csv").read_text().splitlines()[0]
+    assert header.startswith("t [s],dt [s]")
+    pvd = (out / "snapshots" / "fluid.pvd").read_text()
+    assert pvd.count("<DataSet") == 4  # t = 0, 0.02, 0.04, 0.06
+    mesh = meshio.read(out / "snapshots" / "fluid_00003.vtu")
+    assert len(mesh.points) == 30 * 10 and "pressure" in mesh.point_data
+    resolved = load_case(out / "case.toml")
+    assert resolved.sound_speed == pytest.approx(load_case(case_file).sound_speed)
+    assert json.loads((out / "status.json").read_text())["state"] == "finished"
+
+
+def test_cli_refuses_to_overwrite_a_finished_run(case_file, tmp_path):
+    out = tmp_path / "out"
+    runner = CliRunner()
+    assert runner.invoke(app, ["run", str(case_file), "--out", str(out), "--quiet"]).exit_code == 0
+    stamp = (out / "series.h5").stat().st_mtime_ns
+    res = runner.invoke(app, ["run", str(case_file), "--out", str(out), "--quiet"])
+    assert res.exit_code == 2 and "--force" in res.output
+    assert (out / "series.h5").stat().st_mtime_ns == stamp
+    res = runner.invoke(app, ["run", str(case_file), "--out", str(out), "--quiet", "--force"])
+    assert res.exit_code == 0
+
+
+def test_cli_reports_bad_case_without_running(tmp_path):
+    bad = dict(CASE, resolution={"spacing": -1.0})
+    p = tmp_path / "bad.toml"
+    p.write_text(tomli_w.dumps(bad), encoding="utf-8")
+    res = CliRunner().invoke(app, ["run", str(p), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "resolution.spacing" in res.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_spill_over_an_open_top_stops_with_when_and_where(tmp_path):
+    """Heave the tank down at 3 g: water rises in the tank frame and spills over the open top."""
+    case = tank_case(
+        end_time=1.0,
+        tank={"height": 0.12},
+        motion={"y": {"type": "harmonic", "amplitude": 0.05, "frequency": 4.0}},
+        output={"series_interval": 0.01},
+    )
+    with pytest.raises(SimulationUnstable) as exc:
+        Simulation(case).run(out=tmp_path / "spill")
+    msg = str(exc.value)
+    assert "left the tank over the top" in msg and "step" in msg and "t = " in msg
+    assert exc.value.position[1] > 0.12
+    status = json.loads((tmp_path / "spill" / "status.json").read_text())
+    assert status["state"] == "failed"
+    with h5py.File(tmp_path / "spill" / "series.h5") as f:  # what was measured is kept
+        assert len(f["t"]) > 3 and f["t"][-1] < exc.value.time
+
+
+def test_resume_from_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
+    case = tank_case(
+        end_time=0.08,
+        motion=CASE["motion"],
+        probes=CASE["probes"],
+        output={"series_interval": 0.005, "checkpoint_interval": 0.03},
+    )
+    full = Simulation(case).run(out=tmp_path / "full").series
+
+    def crash(state):
+        if state.t > 0.05:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        Simulation(case).run(out=tmp_path / "cut", progress=crash)
+    assert json.loads((tmp_path / "cut" / "status.json").read_text())["state"] == "failed"
+    resumed = Simulation(case).run(out=tmp_path / "cut", resume=True).series
+    assert resumed.keys() == full.keys()
+    for k in full:
+        assert np.array_equal(resumed[k], full[k]), k
+
+
+def test_runs_are_deterministic():
+    case = tank_case(end_time=0.05, motion=CASE["motion"], probes=CASE["probes"])
+    a = Simulation(case).run()
+    b = Simulation(case).run()
+    assert np.array_equal(a.state.pos, b.state.pos)
+    assert all(np.array_equal(a.series[k], b.series[k]) for k in a.series)
