@@ -121,3 +121,16 @@ def test_runs_are_deterministic():
     b = Simulation(case).run()
     assert np.array_equal(a.state.pos, b.state.pos)
     assert all(np.array_equal(a.series[k], b.series[k]) for k in a.series)
+
+
+def test_series_can_be_read_while_the_run_goes_on(tmp_path):
+    case = tank_case(end_time=0.03, output={"series_interval": 0.005})
+    seen = []
+
+    def peek(state):
+        if state.step % 20 == 0 and state.step > 0:
+            with h5py.File(tmp_path / "live" / "series.h5", "r", swmr=True) as f:
+                seen.append((state.t, f["t"][-1]))
+
+    Simulation(case).run(out=tmp_path / "live", progress=peek)
+    assert seen and all(0 <= t - last <= 0.005 + 1e-9 for t, last in seen)

@@ -22,6 +22,7 @@ import numpy as np
 
 from sphfem.case import Case, Harmonic, Record, lattice_points
 from sphfem.fluid.eos import compressive_energy, density_from_pressure
+from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
 from sphfem.fluid.solver import FluidParameters, FluidScheme
 from sphfem.fluid.walls import first_outside, reflect_into_tank
 from sphfem.motion import (
@@ -113,8 +114,7 @@ class FluidState:
 
     def predicted(self):
         """(v^n, rho^n) from the half-step values."""
-        half = 0.5 * self.dt_prev
-        return self.vel + half * self.acc_prev, self.rho + half * self.drho_prev
+        return predict(self.vel, self.acc_prev, self.rho, self.drho_prev, 0.5 * self.dt_prev)
 
 
 def initial_state(case: Case) -> FluidState:
@@ -182,8 +182,7 @@ class Simulation:
 
     def time_step(self, vel_n, acc):
         p = self.scheme.p
-        vmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", vel_n, vel_n), initial=0.0)))
-        amax = math.sqrt(float(np.max(np.einsum("ij,ij->i", acc, acc), initial=0.0)))
+        vmax, amax = max_norm(vel_n), max_norm(acc)
         dt = p.h / (p.c0 + vmax)
         if amax > 0.0:
             dt = min(dt, math.sqrt(p.h / amax))
@@ -191,9 +190,7 @@ class Simulation:
 
     def integrate(self, state: FluidState, acc, drho, xsph, dt, power) -> FluidState:
         kick = 0.5 * (state.dt_prev + dt)
-        vel = state.vel + kick * acc
-        rho = state.rho + kick * drho
-        pos = state.pos + dt * (vel + xsph)
+        pos, vel, rho = kick_drift(state.pos, state.vel, state.rho, acc, drho, xsph, kick, dt)
         tank = self.case.tank
         bounced = reflect_into_tank(
             pos, vel, tank.length, tank.height, tank.lid, 0.5 * self.case.resolution.spacing
@@ -292,7 +289,7 @@ class Simulation:
             "compressive": compressive,
             "frame_work": state.frame_work,
             "dissipated": state.frame_work - (energy - self.energy0),
-            "max_speed": math.sqrt(float(np.max(np.einsum("ij,ij->i", vel_n, vel_n)))),
+            "max_speed": max_norm(vel_n),
             "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
             "wall_reflections": state.wall_reflections,
         }

@@ -24,7 +24,7 @@ from sphfem.fluid.kernel import kernel_dwdr, kernel_w
 from sphfem.fluid.neighbours import cell_of
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, fastmath=True)
 def pair_rates(
     pos,
     vel,
@@ -78,41 +78,42 @@ def pair_rates(
         sx = 0.0
         sy = 0.0
         cx, cy = cell_of(xi, yi, x0, y0, cell_size, nx, ny)
+        jx0 = max(cx - 1, 0)
+        jx1 = min(cx + 1, nx - 1)
         for jy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            for jx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                c = jy * nx + jx
-                for m in range(cell_start[c], cell_start[c + 1]):
-                    if m == k:
-                        continue
-                    dx = xi - pos[m, 0]
-                    dy = yi - pos[m, 1]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= r2max or r2 == 0.0:
-                        continue
-                    r = math.sqrt(r2)
-                    f = kernel_dwdr(r, h) / r  # grad_i W = f * r_ij
-                    du = ui - vel[m, 0]
-                    dw = wi - vel[m, 1]
-                    mj = mass[m]
-                    rhoj = rho[m]
-                    vdotr = du * dx + dw * dy
-                    dr += mj * vdotr * f
-                    visc = 0.0
-                    if vdotr < 0.0:
-                        mu = h * vdotr / (r2 + eta2h2)
-                        rhobar = 0.5 * (rhoi + rhoj)
-                        cbar = 0.5 * (ci + sound[m])
-                        visc = (-alpha * cbar * mu + beta * mu * mu) / rhobar
-                    coef = -mj * (pi_rho2 + pres[m] / (rhoj * rhoj) + visc) * f
-                    ax += coef * dx
-                    ay += coef * dy
-                    wij = kernel_w(r, h)
-                    sfac = mj / (0.5 * (rhoi + rhoj)) * wij
-                    sx -= sfac * du
-                    sy -= sfac * dw
-                    if delta_coef > 0.0:
-                        # r_ji . grad_i W / |r|^2 = -f
-                        dr += delta_coef * 2.0 * (dyn[m] - di) * (-f) * mj / rhoj
+            # the three cells of a row are contiguous in cell order
+            for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
+                if m == k:
+                    continue
+                dx = xi - pos[m, 0]
+                dy = yi - pos[m, 1]
+                r2 = dx * dx + dy * dy
+                if r2 >= r2max or r2 == 0.0:
+                    continue
+                r = math.sqrt(r2)
+                f = kernel_dwdr(r, h) / r  # grad_i W = f * r_ij
+                du = ui - vel[m, 0]
+                dw = wi - vel[m, 1]
+                mj = mass[m]
+                rhoj = rho[m]
+                vdotr = du * dx + dw * dy
+                dr += mj * vdotr * f
+                visc = 0.0
+                if vdotr < 0.0:
+                    mu = h * vdotr / (r2 + eta2h2)
+                    rhobar = 0.5 * (rhoi + rhoj)
+                    cbar = 0.5 * (ci + sound[m])
+                    visc = (-alpha * cbar * mu + beta * mu * mu) / rhobar
+                coef = -mj * (pi_rho2 + pres[m] / (rhoj * rhoj) + visc) * f
+                ax += coef * dx
+                ay += coef * dy
+                wij = kernel_w(r, h)
+                sfac = mj / (0.5 * (rhoi + rhoj)) * wij
+                sx -= sfac * du
+                sy -= sfac * dw
+                if delta_coef > 0.0:
+                    # r_ji . grad_i W / |r|^2 = -f
+                    dr += delta_coef * 2.0 * (dyn[m] - di) * (-f) * mj / rhoj
         acc[i, 0] = ax
         acc[i, 1] = ay
         drho[i] = dr

@@ -8,8 +8,9 @@ equations on it. Body forces and time integration belong to the caller.
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
-from sphfem.fluid.eos import density_from_pressure, pressure_and_sound, tait_pressure
+from sphfem.fluid.eos import GAMMA
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
 from sphfem.fluid.neighbours import CellGrid, sort_into_cells
@@ -54,6 +55,58 @@ class ParticleField:
         return self.mass / self.rho
 
 
+@njit(cache=True, parallel=True)
+def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, with_dyn):
+    """Fluid and ghost particle data in cell order, with pressure and sound speed.
+
+    A ghost's pressure is its source's pressure continued with the hydrostatic
+    gradient grad P = rho b across the wall, P_g = P_s + rho_s b.(r_g - r_s):
+    the free-slip wall's dynamic condition dP/dn = rho b.n, rather than a plain
+    copy of P_s (which makes dP/dn = 0 at the wall and leaves a row-to-row
+    pressure zigzag in a resting tank). Its density follows from the Tait
+    equation. For delta-SPH, dyn = rho - rho0 (b.r)/c0^2 is the density less
+    its hydrostatic part; a ghost carries its source's.
+    """
+    n_all = all_pos.shape[0]
+    n = rho.shape[0]
+    b = rho0 * c0 * c0 / GAMMA
+    spos = np.empty((n_all, 2))
+    svel = np.empty((n_all, 2))
+    srho = np.empty(n_all)
+    spres = np.empty(n_all)
+    ssound = np.empty(n_all)
+    smass = np.empty(n_all)
+    sdyn = np.zeros(n_all)
+    for k in prange(n_all):
+        i = order[k]
+        spos[k, 0] = all_pos[i, 0]
+        spos[k, 1] = all_pos[i, 1]
+        if i < n:
+            s = i
+            svel[k, 0] = vel[i, 0]
+            svel[k, 1] = vel[i, 1]
+            r = rho[i]
+            x = r / rho0
+            p = b * (x**7 - 1.0)
+        else:
+            s = src[i - n]
+            svel[k, 0] = gvel[i - n, 0]
+            svel[k, 1] = gvel[i - n, 1]
+            x = rho[s] / rho0
+            p = b * (x**7 - 1.0) + rho[s] * (
+                bx * (all_pos[i, 0] - all_pos[s, 0]) + by * (all_pos[i, 1] - all_pos[s, 1])
+            )
+            r = rho0 * (1.0 + p / b) ** (1.0 / GAMMA)
+        x = r / rho0
+        srho[k] = r
+        spres[k] = p
+        ssound[k] = c0 * x * x * x
+        smass[k] = mass[s]
+        if with_dyn:
+            sdyn[k] = rho[s] - rho0 * (bx * all_pos[s, 0] + by * all_pos[s, 1]) / (c0 * c0)
+    return spos, svel, srho, spres, ssound, smass, sdyn
+
+
 class FluidScheme:
     def __init__(self, params: FluidParameters):
         self.p = params
@@ -74,27 +127,28 @@ class FluidScheme:
         )
         all_pos = np.concatenate([pos, gpos])
         order, cell_start = sort_into_cells(all_pos, g.x0, g.y0, g.cell_size, g.nx, g.ny)
-        # Ghost pressure: the source's pressure continued with the hydrostatic
-        # gradient grad P = rho b across the wall (the free-slip wall's
-        # dynamic condition dP/dn = rho b.n), not a plain copy.
-        b = np.asarray(body, dtype=float)
-        src_p = tait_pressure(rho[src], p.rho0, p.c0)
-        ghost_rho = density_from_pressure(src_p + rho[src] * ((gpos - pos[src]) @ b), p.rho0, p.c0)
-        all_rho = np.concatenate([rho, ghost_rho])[order]
-        pres, sound = pressure_and_sound(all_rho, p.rho0, p.c0)
-        if p.delta_sph > 0.0:
-            d = rho - p.rho0 * (pos @ np.asarray(body)) / p.c0**2
-            dyn = np.concatenate([d, d[src]])[order]
-        else:
-            dyn = np.zeros(len(order))
+        spos, svel, srho, spres, ssound, smass, sdyn = _gather_sorted(
+            all_pos,
+            vel,
+            rho,
+            mass,
+            gvel,
+            src,
+            order,
+            float(body[0]),
+            float(body[1]),
+            p.rho0,
+            p.c0,
+            p.delta_sph > 0.0,
+        )
         return ParticleField(
-            pos=all_pos[order],
-            vel=np.concatenate([vel, gvel])[order],
-            rho=all_rho,
-            pres=pres,
-            sound=sound,
-            mass=np.concatenate([mass, mass[src]])[order],
-            dyn=dyn,
+            pos=spos,
+            vel=svel,
+            rho=srho,
+            pres=spres,
+            sound=ssound,
+            mass=smass,
+            dyn=sdyn,
             order=order,
             cell_start=cell_start,
             n_fluid=len(pos),

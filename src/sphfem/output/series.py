@@ -2,8 +2,9 @@
 
 The HDF5 file holds one 1-D dataset per column (h5py: f["t"][:]); each column
 carries its unit as an attribute. It is flushed after every row, so a run
-that stops keeps what it had measured. On close a CSV copy is written for
-pandas (pd.read_csv).
+that stops keeps what it had measured, and it is written in SWMR mode, so a
+running case can be watched: h5py.File(path, "r", swmr=True). On close a CSV
+copy is written for pandas (pd.read_csv).
 """
 
 import csv
@@ -27,12 +28,13 @@ class Series:
                 keep = np.asarray(f["t"][:]) <= resume_until + 1e-12
                 for c in columns:
                     self.rows[c] = list(np.asarray(f[c][:])[keep])
-        self._h5 = h5py.File(self.path, "w")
+        self._h5 = h5py.File(self.path, "w", libver="latest")
         for c, unit in columns.items():
             d = self._h5.create_dataset(
                 c, data=np.asarray(self.rows[c], dtype=float), maxshape=(None,), chunks=(1024,)
             )
             d.attrs["unit"] = unit
+        self._h5.swmr_mode = True
 
     def append(self, row: dict[str, float]):
         for c in self.units:
@@ -43,7 +45,7 @@ class Series:
                 d = self._h5[c]
                 d.resize((n,))
                 d[n - 1] = self.rows[c][-1]
-            self._h5.flush()
+                d.flush()
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {c: np.asarray(v, dtype=float) for c, v in self.rows.items()}
