@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
-from sphfem.fluid.neighbours import cell_of
+from sphfem.fluid.neighbours import stencil
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -41,6 +41,7 @@ def pair_rates(
     cell_size,
     nx,
     ny,
+    reach,
     h,
     alpha,
     beta,
@@ -77,11 +78,9 @@ def pair_rates(
         dr = 0.0
         sx = 0.0
         sy = 0.0
-        cx, cy = cell_of(xi, yi, x0, y0, cell_size, nx, ny)
-        jx0 = max(cx - 1, 0)
-        jx1 = min(cx + 1, nx - 1)
-        for jy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            # the three cells of a row are contiguous in cell order
+        jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+        for jy in range(jy0, jy1 + 1):
+            # the cells of a stencil row are contiguous in cell order
             for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
                 if m == k:
                     continue
@@ -98,17 +97,18 @@ def pair_rates(
                 rhoj = rho[m]
                 vdotr = du * dx + dw * dy
                 dr += mj * vdotr * f
-                visc = 0.0
-                if vdotr < 0.0:
-                    mu = h * vdotr / (r2 + eta2h2)
-                    rhobar = 0.5 * (rhoi + rhoj)
-                    cbar = 0.5 * (ci + sound[m])
-                    visc = (-alpha * cbar * mu + beta * mu * mu) / rhobar
+                # Pi_ij acts on approaching pairs only; min() instead of a branch,
+                # which a disordered flow would mispredict half of the time
+                mu = h * min(vdotr, 0.0) / (r2 + eta2h2)
+                inv_rhobar = 2.0 / (rhoi + rhoj)
+                cbar = 0.5 * (ci + sound[m])
+                visc = (-alpha * cbar * mu + beta * mu * mu) * inv_rhobar
                 coef = -mj * (pi_rho2 + pres[m] / (rhoj * rhoj) + visc) * f
                 ax += coef * dx
                 ay += coef * dy
                 wij = kernel_w(r, h)
-                sfac = mj / (0.5 * (rhoi + rhoj)) * wij
+                sfac = mj * inv_rhobar * wij
+
                 sx -= sfac * du
                 sy -= sfac * dw
                 if delta_coef > 0.0:

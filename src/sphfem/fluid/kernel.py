@@ -16,15 +16,17 @@ SUPPORT = 2.0  # kernel radius in units of h
 
 @njit(cache=True, inline="always")
 def kernel_w(r, h):
-    """Kernel value W(r, h)."""
+    """Kernel value W(r, h).
+
+    Written as sigma/4 [max(2-q, 0)^3 - 4 max(1-q, 0)^3], which equals the
+    piecewise form above, without branches (a disordered flow would mispredict
+    them in the pair loop).
+    """
     q = r / h
     sigma = 10.0 / (7.0 * math.pi * h * h)
-    if q < 1.0:
-        return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return sigma * 0.25 * t * t * t
-    return 0.0
+    a = max(2.0 - q, 0.0)
+    b = max(1.0 - q, 0.0)
+    return 0.25 * sigma * (a * a * a - 4.0 * b * b * b)
 
 
 @njit(cache=True, inline="always")
@@ -32,12 +34,9 @@ def kernel_dwdr(r, h):
     """Radial derivative dW/dr; grad_i W_ij = dW/dr * r_ij / |r_ij|."""
     q = r / h
     sigma = 10.0 / (7.0 * math.pi * h * h)
-    if q < 1.0:
-        return sigma / h * (-3.0 * q + 2.25 * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return -sigma / h * 0.75 * t * t
-    return 0.0
+    a = max(2.0 - q, 0.0)
+    b = max(1.0 - q, 0.0)
+    return 0.75 * sigma / h * (4.0 * b * b - a * a)
 
 
 @njit(cache=True)

@@ -155,6 +155,11 @@ class FluidScheme:
             n_ghost=len(gpos),
         )
 
+    def cell_order(self, pos):
+        """A permutation that sorts fluid particles by cell (row by row)."""
+        g = self.grid
+        return sort_into_cells(pos, g.x0, g.y0, g.cell_size, g.nx, g.ny)[0]
+
     def rates(self, f: ParticleField):
         """(acc, drho/dt, XSPH velocity correction) of the fluid particles, body forces excluded."""
         p, g = self.p, self.grid
@@ -175,6 +180,7 @@ class FluidScheme:
             g.cell_size,
             g.nx,
             g.ny,
+            g.reach,
             p.h,
             p.alpha,
             p.beta,
@@ -203,6 +209,7 @@ class FluidScheme:
             g.cell_size,
             g.nx,
             g.ny,
+            g.reach,
             self.p.h,
         )
 
@@ -221,5 +228,6 @@ class FluidScheme:
             g.cell_size,
             g.nx,
             g.ny,
+            g.reach,
             self.p.h,
         )

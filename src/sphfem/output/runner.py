@@ -3,8 +3,6 @@
 import math
 from pathlib import Path
 
-import numpy as np
-
 from sphfem.output.checkpoint import read_checkpoint, write_checkpoint
 from sphfem.output.rundir import prepare, write_status
 from sphfem.output.series import Series
@@ -93,7 +91,7 @@ class Outputs:
                     "velocity": vel_n,
                     "density": rho_n,
                     "pressure": p.c0**2 * p.rho0 / 7 * ((rho_n / p.rho0) ** 7 - 1),
-                    "id": np.arange(len(rho_n), dtype=np.int64),
+                    "id": state.ids,
                 },
             )
             self.next_snap = self._advance(t, self.next_snap, self.snap_dt)
