@@ -1,0 +1,92 @@
+"""Assembly of element matrices into SciPy sparse matrices, with the pattern computed once.
+
+`Assembler` maps every entry of every element matrix to its slot in the
+CSR data array of the free degrees of freedom (or to -1 for a clamped one);
+assembling is then one Numba loop that adds element entries into `data`.
+"""
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit
+
+
+@njit(cache=True)
+def _scatter_matrix(slots, ke, data):
+    data[:] = 0.0
+    n_el, n, _ = ke.shape
+    for e in range(n_el):
+        for p in range(n):
+            for q in range(n):
+                s = slots[e, p, q]
+                if s >= 0:
+                    data[s] += ke[e, p, q]
+
+
+@njit(cache=True)
+def _scatter_vector(edofs, free_index, fe, out):
+    out[:] = 0.0
+    n_el, n = fe.shape
+    for e in range(n_el):
+        for p in range(n):
+            k = free_index[edofs[e, p]]
+            if k >= 0:
+                out[k] += fe[e, p]
+
+
+class Assembler:
+    def __init__(self, elements: np.ndarray, n_nodes: int, fixed_dofs: np.ndarray):
+        self.n_dof = 2 * n_nodes
+        fixed = np.zeros(self.n_dof, dtype=bool)
+        fixed[np.asarray(fixed_dofs, dtype=np.int64)] = True
+        self.free = np.nonzero(~fixed)[0]
+        self.free_index = -np.ones(self.n_dof, dtype=np.int64)
+        self.free_index[self.free] = np.arange(len(self.free))
+        # element dofs (n_el, 8): node a -> (2a, 2a + 1)
+        self.edofs = np.stack([2 * elements, 2 * elements + 1], axis=-1).reshape(len(elements), 8)
+        fe = self.free_index[self.edofs]  # (n_el, 8)
+        rows = np.repeat(fe[:, :, None], 8, axis=2)
+        cols = np.repeat(fe[:, None, :], 8, axis=1)
+        keep = (rows >= 0) & (cols >= 0)
+        n = len(self.free)
+        pattern = sp.csr_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
+        pattern.sum_duplicates()
+        pattern.sort_indices()
+        self.indptr, self.indices = pattern.indptr, pattern.indices
+        # slot of (row, col) in the CSR data array
+        slots = -np.ones(rows.shape, dtype=np.int64)
+        r, c = rows[keep], cols[keep]
+        start = self.indptr[r]
+        width = self.indptr[r + 1] - start
+        # position of c within the sorted column indices of row r
+        pos = np.array(
+            [
+                np.searchsorted(self.indices[s : s + w], cc)
+                for s, w, cc in zip(start, width, c, strict=True)
+            ]
+        )
+        slots[keep] = start + pos
+        self.slots = slots
+        self.n_free = n
+
+    def matrix_data(self, ke: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """CSR data of sum_e ke[e] over the free dofs (ke: (n_el, 8, 8))."""
+        if out is None:
+            out = np.empty(len(self.indices))
+        _scatter_matrix(self.slots, ke, out)
+        return out
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_free, self.n_free))
+
+    def vector(self, fe: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Free-dof vector sum_e fe[e] (fe: (n_el, 8))."""
+        if out is None:
+            out = np.empty(self.n_free)
+        _scatter_vector(self.edofs, self.free_index, fe, out)
+        return out
+
+    def expand(self, free_values: np.ndarray) -> np.ndarray:
+        """Full dof vector with zeros on the fixed dofs."""
+        full = np.zeros(self.n_dof)
+        full[self.free] = free_values
+        return full

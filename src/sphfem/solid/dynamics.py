@@ -1,0 +1,118 @@
+"""Time integration (Wilson-theta, METHOD.md section 3) and the static Newton solver."""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.linalg import splu
+
+from sphfem.solid.model import Structure
+
+
+@dataclass
+class SolidState:
+    t: float
+    u: np.ndarray  # free-dof displacement
+    v: np.ndarray
+    a: np.ndarray
+    modes: np.ndarray  # incompatible-mode parameters (n_el, 4)
+
+
+def factorize(structure: Structure, data):
+    return splu(structure.asm.matrix(data).tocsc(), permc_spec="MMD_AT_PLUS_A")
+
+
+class WilsonTheta:
+    """Wilson-theta in incremental form, equilibrium at t + tau, tau = theta dt.
+
+    K^ = K_T(u_t) + (6/tau^2) M + (3/tau) C,  C = mu M
+    K^ du_tau = R(t+tau) - F_int(u_t) + M (6/tau v_t + 2 a_t) + C (2 v_t + tau/2 a_t)
+    da_tau = (6/tau^2) du_tau - (6/tau) v_t - 3 a_t,  da = da_tau / theta
+    dv = dt a_t + dt/2 da,  du = dt v_t + dt^2/2 a_t + dt^2/6 da
+
+    With `iterations` > 0, Newton iterations restore equilibrium at t + tau
+    (residual with F_int(u_t + du_tau)) until |r| < tol |R - F_int|.
+    """
+
+    def __init__(self, structure: Structure, theta=1.42, iterations=0, tol=1e-8):
+        self.s = structure
+        self.theta, self.iterations, self.tol = float(theta), int(iterations), float(tol)
+        self.mass = structure.mass_matrix()
+
+    def initial_state(self, load0, u0=None, v0=None) -> SolidState:
+        s = self.s
+        n = s.n_free
+        u = np.zeros(n) if u0 is None else np.asarray(u0, float).copy()
+        v = np.zeros(n) if v0 is None else np.asarray(v0, float).copy()
+        modes = s.new_modes()
+        if u0 is not None:  # relax the modes to the given displacement
+            for _ in range(20):
+                s.tangent_and_force(s.asm.expand(u), modes)
+                s.update_modes(np.zeros(s.asm.n_dof), modes)
+                if np.abs(s.recover_f).max() < 1e-14:
+                    break
+        _, f_int = s.tangent_and_force(s.asm.expand(u), modes)
+        rhs = load0 - f_int - s.damping * (self.mass @ v)
+        a = splu(self.mass.tocsc()).solve(rhs)
+        return SolidState(0.0, u, v, a, modes)
+
+    def step(self, st: SolidState, dt, load_t, load_next) -> SolidState:
+        """Advance one step; load_t, load_next are R(t), R(t + dt) (free dofs)."""
+        s, th = self.s, self.theta
+        tau = th * dt
+        mu = s.damping
+        c_m = 6.0 / tau**2 + 3.0 * mu / tau
+        k_data, f_int = s.tangent_and_force(s.asm.expand(st.u), st.modes)
+        r_tau = load_t + th * (load_next - load_t)
+        rhs = (
+            r_tau
+            - f_int
+            + self.mass @ (6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a))
+        )
+        lu = factorize(s, k_data + c_m * s.mass_data)
+        du_tau = lu.solve(rhs)
+        modes = st.modes.copy()
+        s.update_modes(s.asm.expand(du_tau), modes)
+        for _ in range(self.iterations):
+            # residual at t + tau with the current du_tau
+            a_tau = st.a + 6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 3.0 * st.a
+            v_tau = 3.0 / tau * du_tau - 2.0 * st.v - 0.5 * tau * st.a
+            k_it, f_it = s.tangent_and_force(s.asm.expand(st.u + du_tau), modes)
+            res = r_tau - f_it - self.mass @ (a_tau + mu * v_tau)
+            if np.linalg.norm(res) <= self.tol * max(np.linalg.norm(r_tau - f_int), 1e-300):
+                break
+            corr = factorize(s, k_it + c_m * s.mass_data).solve(res)
+            s.update_modes(s.asm.expand(corr), modes)
+            du_tau = du_tau + corr
+        da = (6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 3.0 * st.a) / th
+        dv = dt * st.a + 0.5 * dt * da
+        du = dt * st.v + 0.5 * dt**2 * st.a + dt**2 / 6.0 * da
+        # modes follow the displacement actually reached at t + dt (massless, linear in du)
+        modes = st.modes.copy()
+        if self.iterations:  # the recovery data must again be that of the state at t
+            s.tangent_and_force(s.asm.expand(st.u), modes)
+        s.update_modes(s.asm.expand(du), modes)
+
+        return SolidState(st.t + dt, st.u + du, st.v + dv, st.a + da, modes)
+
+
+def static_solve(structure: Structure, load, steps=1, tol=1e-8, max_iter=30):
+    """Load stepping with full Newton: f_int(u) = lambda R for lambda = 1/steps ... 1.
+
+    Returns (u free vector, modes). Raises RuntimeError if Newton does not converge.
+    """
+    s = structure
+    u = np.zeros(s.n_free)
+    modes = s.new_modes()
+    for k in range(1, steps + 1):
+        target = load * (k / steps)
+        for it in range(max_iter):
+            k_data, f_int = s.tangent_and_force(s.asm.expand(u), modes)
+            res = target - f_int
+            if np.linalg.norm(res) <= tol * np.linalg.norm(target) and it > 0:
+                break
+            du = factorize(s, k_data).solve(res)
+            s.update_modes(s.asm.expand(du), modes)
+            u = u + du
+        else:
+            raise RuntimeError(f"static Newton did not converge in load step {k}/{steps}")
+    return u, modes

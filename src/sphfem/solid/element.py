@@ -1,0 +1,222 @@
+"""Four-node quadrilateral, total Lagrangian, St Venant-Kirchhoff, with incompatible modes.
+
+Full 2 x 2 integration of a bilinear quadrilateral locks in bending. The
+remedy here is Wilson's incompatible modes in Taylor's form, extended to
+finite strain as an enhanced displacement gradient (Simo & Armero 1992):
+
+    H = Grad u = sum_a u_a (x) grad N_a  +  sum_m alpha_m (x) g_m,
+    g_1 = (j0/j) J0^-T (-2 xi, 0),   g_2 = (j0/j) J0^-T (0, -2 eta),
+
+where J0, j0 are the Jacobian and its determinant at the element centre.
+int g_m dV = 0, so a constant strain is reproduced exactly (patch test). The
+four parameters alpha (two vectors) act like two extra "nodes" with gradients
+g_m and no mass; they are condensed out element by element and recovered
+after each solve.
+
+With F = I + H, E = (F^T F - I)/2, S = D E (Voigt; D plane strain or stress):
+    f_int = int B^T S dV,   K = int B^T D B dV + int (g_a . S g_b) I dV.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+GAUSS = 1.0 / math.sqrt(3.0)
+XI = np.array([[-GAUSS, -GAUSS], [GAUSS, -GAUSS], [GAUSS, GAUSS], [-GAUSS, GAUSS]])
+CORNERS = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+
+
+def elasticity_matrix(young, poisson, plane="strain"):
+    """D in Voigt notation (S11, S22, S12) = D (E11, E22, 2 E12)."""
+    if plane == "strain":
+        c = young / ((1 + poisson) * (1 - 2 * poisson))
+        return c * np.array(
+            [[1 - poisson, poisson, 0.0], [poisson, 1 - poisson, 0.0], [0.0, 0.0, 0.5 - poisson]]
+        )
+    if plane == "stress":
+        c = young / (1 - poisson**2)
+        return c * np.array(
+            [[1.0, poisson, 0.0], [poisson, 1.0, 0.0], [0.0, 0.0, 0.5 * (1 - poisson)]]
+        )
+    raise ValueError(f"plane must be 'strain' or 'stress', not {plane!r}")
+
+
+@njit(cache=True)
+def reference_gradients(nodes, elements):
+    """Per element and Gauss point: gradients of the 4 shape functions and the 2
+    incompatible modes w.r.t. X (n_el, 4, 6, 2), weights w j (n_el, 4) and the
+    shape function values (4, 4)."""
+    n_el = elements.shape[0]
+    grads = np.zeros((n_el, 4, 6, 2))
+    wdet = np.zeros((n_el, 4))
+    nval = np.zeros((4, 4))
+    for g in range(4):
+        xi, eta = XI[g, 0], XI[g, 1]
+        for a in range(4):
+            nval[g, a] = 0.25 * (1 + CORNERS[a, 0] * xi) * (1 + CORNERS[a, 1] * eta)
+    for e in prange(n_el):
+        x = np.empty((4, 2))
+        for a in range(4):
+            x[a, 0] = nodes[elements[e, a], 0]
+            x[a, 1] = nodes[elements[e, a], 1]
+        # centre Jacobian J0 = dX/dxi at (0, 0)
+        j0 = np.zeros((2, 2))
+        for a in range(4):
+            for i in range(2):
+                j0[i, 0] += 0.25 * CORNERS[a, 0] * x[a, i]
+                j0[i, 1] += 0.25 * CORNERS[a, 1] * x[a, i]
+        det0 = j0[0, 0] * j0[1, 1] - j0[0, 1] * j0[1, 0]
+        inv0t = np.array([[j0[1, 1], -j0[1, 0]], [-j0[0, 1], j0[0, 0]]]) / det0  # J0^-T
+        for g in range(4):
+            xi, eta = XI[g, 0], XI[g, 1]
+            dn = np.empty((4, 2))  # dN/dxi, dN/deta
+            for a in range(4):
+                dn[a, 0] = 0.25 * CORNERS[a, 0] * (1 + CORNERS[a, 1] * eta)
+                dn[a, 1] = 0.25 * CORNERS[a, 1] * (1 + CORNERS[a, 0] * xi)
+            jac = np.zeros((2, 2))
+            for a in range(4):
+                for i in range(2):
+                    for k in range(2):
+                        jac[i, k] += x[a, i] * dn[a, k]
+            det = jac[0, 0] * jac[1, 1] - jac[0, 1] * jac[1, 0]
+            if det <= 0.0:
+                raise ValueError("element with non-positive Jacobian (check node order)")
+            invt = np.array([[jac[1, 1], -jac[1, 0]], [-jac[0, 1], jac[0, 0]]]) / det
+            for a in range(4):
+                for i in range(2):
+                    grads[e, g, a, i] = invt[i, 0] * dn[a, 0] + invt[i, 1] * dn[a, 1]
+            scale = det0 / det
+            for i in range(2):
+                grads[e, g, 4, i] = scale * inv0t[i, 0] * (-2.0 * xi)
+                grads[e, g, 5, i] = scale * inv0t[i, 1] * (-2.0 * eta)
+            wdet[e, g] = det  # Gauss weights are 1
+    return grads, wdet, nval
+
+
+@njit(cache=True, inline="always")
+def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe):
+    """12 x 12 tangent and 12 internal force of element e (dofs: 4 nodes, then 2 modes)."""
+    for p in range(12):
+        fe[p] = 0.0
+        for q in range(12):
+            ke[p, q] = 0.0
+    b = np.empty((3, 12))
+    for g in range(4):
+        h = np.zeros((2, 2))
+        for a in range(6):
+            if a < 4:
+                ux = disp[2 * elements[e, a]]
+                uy = disp[2 * elements[e, a] + 1]
+            else:
+                ux = alpha[e, 2 * (a - 4)]
+                uy = alpha[e, 2 * (a - 4) + 1]
+            for j in range(2):
+                h[0, j] += ux * grads[e, g, a, j]
+                h[1, j] += uy * grads[e, g, a, j]
+        f11, f12, f21, f22 = 1.0 + h[0, 0], h[0, 1], h[1, 0], 1.0 + h[1, 1]
+        # E = (H + H^T + H^T H) / 2, not (F^T F - I) / 2, which cancels digits at small strain
+        e11 = h[0, 0] + 0.5 * (h[0, 0] * h[0, 0] + h[1, 0] * h[1, 0])
+        e22 = h[1, 1] + 0.5 * (h[0, 1] * h[0, 1] + h[1, 1] * h[1, 1])
+        g12 = h[0, 1] + h[1, 0] + h[0, 0] * h[0, 1] + h[1, 0] * h[1, 1]  # 2 E12
+
+        s11 = dmat[0, 0] * e11 + dmat[0, 1] * e22 + dmat[0, 2] * g12
+        s22 = dmat[1, 0] * e11 + dmat[1, 1] * e22 + dmat[1, 2] * g12
+        s12 = dmat[2, 0] * e11 + dmat[2, 1] * e22 + dmat[2, 2] * g12
+        w = wdet[e, g]
+        for a in range(6):
+            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            b[0, 2 * a] = f11 * g1
+            b[0, 2 * a + 1] = f21 * g1
+            b[1, 2 * a] = f12 * g2
+            b[1, 2 * a + 1] = f22 * g2
+            b[2, 2 * a] = f11 * g2 + f12 * g1
+            b[2, 2 * a + 1] = f21 * g2 + f22 * g1
+        for p in range(12):
+            fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
+            db0 = dmat[0, 0] * b[0, p] + dmat[0, 1] * b[1, p] + dmat[0, 2] * b[2, p]
+            db1 = dmat[1, 0] * b[0, p] + dmat[1, 1] * b[1, p] + dmat[1, 2] * b[2, p]
+            db2 = dmat[2, 0] * b[0, p] + dmat[2, 1] * b[1, p] + dmat[2, 2] * b[2, p]
+            for q in range(p, 12):
+                ke[p, q] += w * (b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2)
+        for a in range(6):
+            ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            sa1 = s11 * ga1 + s12 * ga2
+            sa2 = s12 * ga1 + s22 * ga2
+            for c in range(a, 6):
+                kg = w * (sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1])
+                ke[2 * a, 2 * c] += kg
+                ke[2 * a + 1, 2 * c + 1] += kg
+    # symmetric: fill the lower triangle (the geometric part was added for c >= a,
+    # which for a = c puts kg on the diagonal and for c > a on the upper triangle)
+    for p in range(12):
+        for q in range(p):
+            ke[p, q] = ke[q, p]
+
+
+@njit(cache=True, parallel=True)
+def element_system(elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f):
+    """Condensed tangents kc (n_el, 8, 8) and internal forces fc (n_el, 8).
+
+    Internal modes are eliminated: kc = Kcc - Kci Kii^-1 Kic, fc = fc - Kci Kii^-1 fi,
+    and recover_k = Kii^-1 Kic (n_el, 4, 8), recover_f = Kii^-1 fi (n_el, 4), so that
+    after a solve d_alpha = -(recover_f + recover_k du_e).
+    """
+    n_el = elements.shape[0]
+    for e in prange(n_el):
+        ke = np.empty((12, 12))
+        fe = np.empty(12)
+        _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe)
+        kii = ke[8:, 8:].copy()
+        kic = ke[8:, :8].copy()
+        rhs = np.empty((4, 9))
+        rhs[:, :8] = kic
+        rhs[:, 8] = fe[8:]
+        sol = np.linalg.solve(kii, rhs)
+        for p in range(8):
+            acc = 0.0
+            for r in range(4):
+                acc += ke[p, 8 + r] * sol[r, 8]
+            fc[e, p] = fe[p] - acc
+            for q in range(8):
+                acc = 0.0
+                for r in range(4):
+                    acc += ke[p, 8 + r] * sol[r, q]
+                kc[e, p, q] = ke[p, q] - acc
+        for r in range(4):
+            recover_f[e, r] = sol[r, 8]
+            for q in range(8):
+                recover_k[e, r, q] = sol[r, q]
+
+
+@njit(cache=True, parallel=True)
+def update_modes(elements, du, alpha, recover_k, recover_f):
+    """alpha += -(Kii^-1 fi + Kii^-1 Kic du_e) for every element, in place."""
+    for e in prange(elements.shape[0]):
+        for r in range(4):
+            acc = recover_f[e, r]
+            for a in range(4):
+                acc += recover_k[e, r, 2 * a] * du[2 * elements[e, a]]
+                acc += recover_k[e, r, 2 * a + 1] * du[2 * elements[e, a] + 1]
+            alpha[e, r] -= acc
+
+
+@njit(cache=True)
+def element_mass(elements, wdet, nval, density, lumped):
+    """Element mass matrices for one component (n_el, 4, 4): int rho N_a N_b dV."""
+    n_el = elements.shape[0]
+    me = np.zeros((n_el, 4, 4))
+    for e in range(n_el):
+        for g in range(4):
+            w = density * wdet[e, g]
+            for a in range(4):
+                for b in range(4):
+                    me[e, a, b] += w * nval[g, a] * nval[g, b]
+        if lumped:
+            for a in range(4):
+                s = 0.0
+                for b in range(4):
+                    s += me[e, a, b]
+                    me[e, a, b] = 0.0
+                me[e, a, a] = s
+    return me

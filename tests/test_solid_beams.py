@@ -1,0 +1,214 @@
+"""The structural solver against beam and plate theory (analytic_checks.txt).
+
+The paper's baffle: 3 mm x 80 mm, 4 x 50 elements, plane strain (D = E t^3 / 12(1 - nu^2)).
+"""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from sphfem.solid.dynamics import WilsonTheta, static_solve
+from sphfem.solid.mesh import plate_mesh
+from sphfem.solid.model import Material, Structure
+
+DATA = Path(__file__).parent / "data"
+L, T = 0.08, 0.003
+E, NU, RHO = 1.0e9, 0.3, 7850.0
+D = E * T**3 / (12 * (1 - NU**2))
+
+
+def baffle(young=E, n_along=50, n_through=4, damping=0.0):
+    mesh = plate_mesh((0.15, 0.0), L, T, n_along, n_through)  # vertical, clamped at its base
+    s = Structure(mesh, Material(young, NU, RHO), mesh.edge_nodes("start"), damping=damping)
+    return mesh, s
+
+
+def tip_load(mesh, s, p):
+    """Transverse (x) load p per unit width on the tip edge, consistently distributed."""
+    nodes = mesh.edge_nodes("end")
+    w = np.full(len(nodes), 1.0)
+    w[0] = w[-1] = 0.5
+    w /= w.sum()
+    return sum(s.nodal_force(n, p * wi, 0.0) for n, wi in zip(nodes, w, strict=True))
+
+
+def tip_displacement(mesh, s, u):
+    full = s.asm.expand(u)
+    n = mesh.node_at(mesh.n_along, mesh.n_through // 2)
+    return full[2 * n], full[2 * n + 1]
+
+
+def elastica_table():
+    rows = {}
+    for line in (DATA / "analytic_checks.txt").read_text().splitlines():
+        if line.startswith("point"):
+            v = dict(re.findall(r"([\w/]+)=\s*([-\d.]+)", line.split("(")[0]))
+
+            rows[float(v["alpha"])] = (float(v["v/L"]), float(v["u/L"]))
+    return rows
+
+
+def test_cantilever_tip_load_matches_beam_theory():
+    mesh, s = baffle()
+    p = 1e-3 * 3 * D / L**2  # tip deflection 0.1 % of L: linear regime
+    u, _ = static_solve(s, tip_load(mesh, s, p))
+    ux, _ = tip_displacement(mesh, s, u)
+    theory = p * L**3 / (3 * D)
+    print(f"tip load: {ux:.6e} vs {theory:.6e}, error {100 * (ux / theory - 1):.2f} %")
+    assert abs(ux / theory - 1) < 0.02
+
+
+def test_cantilever_uniform_load_matches_beam_theory():
+    mesh, s = baffle()
+    q = 1e-3 * 8 * D / L**3
+    # the first n_along boundary segments are the face r = -t/2, here x = 0.15 + t/2:
+    # a pressure there pushes the baffle towards -x
+    face = np.arange(mesh.n_along)
+    assert np.allclose(s.mesh.boundary_normals()[face], [1.0, 0.0])
+    u, _ = static_solve(s, s.pressure_load(q, segments=face))
+    ux, _ = tip_displacement(mesh, s, u)
+    theory = -q * L**4 / (8 * D)
+
+    print(f"uniform load: {ux:.6e} vs {theory:.6e}, error {100 * (ux / theory - 1):.2f} %")
+    assert abs(ux / theory - 1) < 0.02
+
+
+@pytest.mark.parametrize("alpha", [1.0, 2.0, 5.0])
+def test_large_deflection_cantilever_matches_the_elastica(alpha):
+    """Tip load of fixed direction, P L^2 / EI = alpha: both tip displacement components
+    within 2 % of the elastica (inextensible Euler-Bernoulli, computed by shooting)."""
+    mesh, s = baffle()
+    v_ref, u_ref = elastica_table()[alpha]
+    p = alpha * D / L**2
+    u, _ = static_solve(s, tip_load(mesh, s, p), steps=int(4 * alpha))
+    ux, uy = tip_displacement(mesh, s, u)
+    v, shortening = ux / L, -uy / L
+    print(f"alpha={alpha}: v/L {v:.5f} (elastica {v_ref}), u/L {shortening:.5f} ({u_ref})")
+    assert abs(v / v_ref - 1) < 0.02
+    assert abs(shortening / u_ref - 1) < 0.02
+
+
+def first_mode(s):
+    """(f1 [Hz], mode shape phi1 normalised by phi^T M phi = 1, M)."""
+    k_data, _ = s.tangent_and_force(np.zeros(s.asm.n_dof), s.new_modes())
+    k = s.asm.matrix(k_data).toarray()
+    m = s.mass_matrix().toarray()
+    w2, phi = scipy.linalg.eigh(k, m, subset_by_index=[0, 0])
+    return np.sqrt(w2[0]) / (2 * np.pi), phi[:, 0], m
+
+
+def first_frequency(s):
+    return first_mode(s)[0]
+
+
+def test_first_dry_frequency_matches_beam_theory():
+    _, s = baffle()
+    f1 = first_frequency(s)
+    theory = 1.87510**2 / (2 * np.pi * L**2) * np.sqrt(D / (RHO * T))
+    # analytic_checks.txt: f1 = 0.07938 sqrt(E / rho)
+    assert abs(theory / (0.07938 * np.sqrt(E / RHO)) - 1) < 1e-3
+    print(f"f1 = {f1:.3f} Hz, beam theory {theory:.3f} Hz, error {100 * (f1 / theory - 1):.2f} %")
+    assert abs(f1 / theory - 1) < 0.02
+
+
+def wilson_sdof_spectrum(omega_dt, theta=1.42):
+    """Amplitude decay per cycle and period elongation of Wilson-theta for an undamped
+    oscillator, from the textbook (non-incremental) form of the scheme (Bathe, Table 9.3)."""
+    w = 1.0
+    dt = omega_dt
+    tau = theta * dt
+    a0, a2 = 6 / tau**2, 6 / tau
+    kh = w * w + a0
+    amp = np.zeros((3, 3))
+    for col in range(3):
+        u, v, a = np.eye(3)[col]
+        u_tau = (a0 * u + a2 * v + 2 * a) / kh  # R = 0
+        a1 = a0 / theta * (u_tau - u) - a2 / theta * v + (1 - 3 / theta) * a
+        v1 = v + dt / 2 * (a1 + a)
+        u1 = u + dt * v + dt**2 / 6 * (a1 + 2 * a)
+        amp[:, col] = (u1, v1, a1)
+    lam = np.linalg.eigvals(amp)
+    lam = lam[np.argmax(np.abs(lam.imag))]
+    phase = abs(np.angle(lam))
+    steps_per_cycle = 2 * np.pi / phase
+    decay = 1 - np.abs(lam) ** steps_per_cycle
+    elongation = omega_dt * steps_per_cycle / (2 * np.pi) - 1  # T_numerical / T - 1
+
+    return decay, elongation
+
+
+def test_wilson_theta_free_vibration_decay_and_elongation():
+    """Release the baffle from its static tip-load shape with dt = T1 / 10.
+
+    The first mode's period and its amplitude decay per cycle (modal coordinate
+    q1 = phi1^T M u, which separates it from the higher modes) must match
+    Wilson-theta's (theta = 1.42) for omega1 dt, from the scheme's amplification
+    matrix, within 5 % of each (measured: 6.41 % vs 6.41 %, 9.04 % vs 8.98 % at dt = T1/10).
+    """
+    mesh, s = baffle(young=1.0e8)
+    f1, phi1, mass = first_mode(s)
+    dt = 1 / f1 / 10
+    p = 1e-4 * 3 * s.material.young * T**3 / (12 * (1 - NU**2)) / L**2
+    u0, _ = static_solve(s, tip_load(mesh, s, p))
+    wt = WilsonTheta(s)
+    st = wt.initial_state(np.zeros(s.n_free), u0=u0)
+    zero = np.zeros(s.n_free)
+    tips = [phi1 @ mass @ st.u]
+    for _ in range(120):
+        st = wt.step(st, dt, zero, zero)
+        tips.append(phi1 @ mass @ st.u)
+
+    x = np.array(tips)
+    t = np.arange(len(x)) * dt
+    sgn = np.signbit(x)
+    k = np.nonzero(sgn[:-1] != sgn[1:])[0]
+    crossings = t[k] - x[k] * dt / (x[k + 1] - x[k])
+    period = 2 * np.mean(np.diff(crossings[2:]))
+    # amplitude per cycle from the peaks after the first cycles (higher modes damped out)
+    peaks = [
+        np.max(np.abs(x[(t >= crossings[i]) & (t < crossings[i + 1])]))
+        for i in range(2, len(crossings) - 1)
+    ]
+    ratio = np.exp(np.mean(np.diff(np.log(peaks))) * 2)  # per full cycle
+    decay, elongation = wilson_sdof_spectrum(2 * np.pi * f1 * dt)
+    print(
+        f"period elongation {100 * (period * f1 - 1):.2f} % (theory {100 * elongation:.2f} %), "
+        f"decay per cycle {100 * (1 - ratio):.2f} % (theory {100 * decay:.2f} %)"
+    )
+    assert abs((period * f1 - 1) - elongation) < 0.05 * elongation
+    assert abs((1 - ratio) - decay) < 0.05 * decay
+
+
+def test_clamped_plate_under_water_column_and_self_weight():
+    """Fourey et al. 2017 plate without the water: 1 m x 0.05 m, clamped at both ends,
+    E = 67.5 GPa, nu = 0.34, rho = 2700; pressure rho_f g H (H = 2 m) plus self weight.
+
+    Thin-plate theory gives (rho_f g H + rho_s g h) L^4 / (384 D) = 6.8604e-5 m
+    (analytic_checks.txt). The continuum model also shears: Timoshenko's correction
+    q L^2 / (8 kappa G h), kappa = 5/6, adds 3.6 % at L/h = 20. The test holds the
+    mid-span deflection within 2 % of the thin-plate value plus that correction, and
+    reports its distance from the thin-plate value alone.
+    """
+    length, h, young, nu, rho_s, g = 1.0, 0.05, 67.5e9, 0.34, 2700.0, 9.81
+    mesh = plate_mesh((0.0, 0.0), length, h, 50, 4, direction=(1.0, 0.0))
+    fixed = np.concatenate([mesh.edge_nodes("start"), mesh.edge_nodes("end")])
+    s = Structure(mesh, Material(young, nu, rho_s), fixed)
+    top = np.nonzero(np.isclose(mesh.boundary_normals()[:, 1], 1.0))[0]
+    assert len(top) == 50
+    load = s.pressure_load(1000.0 * g * 2.0, segments=top) + s.body_force(0.0, -g)
+    u, _ = static_solve(s, load)
+    full = s.asm.expand(u)
+    w = -full[2 * mesh.node_at(25, 2) + 1]
+    q = 1000.0 * g * 2.0 + rho_s * g * h
+    d = young * h**3 / (12 * (1 - nu**2))
+    thin = q * length**4 / (384 * d)
+    assert abs(thin - 6.8604e-5) < 1e-8
+    shear = q * length**2 / (8 * (5 / 6) * young / (2 * (1 + nu)) * h)
+    print(
+        f"mid-span {w:.4e} m; thin plate {thin:.4e} ({100 * (w / thin - 1):.2f} %), "
+        f"with shear {thin + shear:.4e} ({100 * (w / (thin + shear) - 1):.2f} %)"
+    )
+    assert abs(w / (thin + shear) - 1) < 0.02
