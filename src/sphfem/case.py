@@ -61,7 +61,7 @@ class Fluid(Strict):
     sound_speed: Positive | None = Field(
         None, description="c0 [m/s]; default 10 sqrt(2 g H_water) (10x the fastest free fall)"
     )
-    blocks: list[Block] = Field(min_length=1)
+    blocks: list[Block] = Field(default_factory=list)
 
 
 class Resolution(Strict):
@@ -136,13 +136,80 @@ class Output(Strict):
     checkpoint_interval: NonNegative = Field(0.0, description="time between checkpoints; 0 = none")
 
 
+class SolidMaterial(Strict):
+    """St Venant-Kirchhoff material (METHOD.md section 3)."""
+
+    young: Positive = Field(description="Young's modulus E [Pa]")
+    poisson: Annotated[float, Field(ge=0.0, lt=0.5)] = Field(0.3, description="nu")
+    density: Positive = Field(7850.0, description="rho_s [kg/m^3]")
+    plane: Literal["strain", "stress"] = "strain"
+
+
+class PointLoad(Strict):
+    type: Literal["point"]
+    at: Point = Field(description="the node nearest to this reference point [m]")
+    force: Point = Field(description="(fx, fy) per unit width [N/m], fixed direction")
+
+
+class PressureLoad(Strict):
+    type: Literal["pressure"]
+    face: Literal["lower", "upper", "end", "start"] = Field(
+        description="mesh face: lower/upper run along the plate, start/end across it"
+    )
+    pressure: float = Field(description="[Pa], pushing into the solid, reference geometry")
+
+
+Load = Annotated[PointLoad | PressureLoad, Field(discriminator="type")]
+
+
+class Solid(Strict):
+    """A rectangular elastic plate meshed with four-node quadrilaterals."""
+
+    name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    base: Point = Field(description="centre of the plate's start edge [m]")
+    direction: Point = Field((0.0, 1.0), description="along the plate; (0, 1) = upward")
+    length: Positive
+    thickness: Positive
+    elements_along: Annotated[int, Field(ge=1, le=10000)] = 50
+    elements_through: Annotated[int, Field(ge=1, le=100)] = 4
+    clamp: Literal["start", "end", "both"] = Field(
+        "start", description="clamped edge(s): start (a cantilever baffle), both (a plate)"
+    )
+    material: SolidMaterial
+    damping: NonNegative = Field(0.0, description="mu in C = mu M [1/s]")
+    lumped_mass: bool = False
+    points: dict[str, Point] = Field(
+        default_factory=dict, description="name -> reference point; records its displacement"
+    )
+    loads: list[Load] = Field(default_factory=list)
+
+    @field_validator("direction")
+    @classmethod
+    def _nonzero(cls, v):
+        if math.hypot(*v) == 0.0:
+            raise ValueError("must not be the zero vector")
+        return v
+
+
+class StructuralSolver(Strict):
+    theta: Annotated[float, Field(ge=1.37, le=2.0)] = Field(
+        1.42, description="Wilson theta; >= 1.37 is unconditionally stable"
+    )
+    iterations: Annotated[int, Field(ge=0, le=50)] = Field(
+        0, description="Newton iterations on equilibrium at t + theta dt"
+    )
+    time_step: Positive | None = Field(None, description="dt of a case without fluid [s]")
+
+
 class Case(Strict):
     name: str = "case"
     end_time: Positive = Field(description="simulated time [s]")
     gravity: NonNegative = Field(9.81, description="m/s^2, acting along -y of the tank at rest")
     tank: Tank
-    fluid: Fluid
-    resolution: Resolution
+    fluid: Fluid = Fluid()
+    resolution: Resolution | None = None
+    solids: list[Solid] = Field(default_factory=list)
+    solver: StructuralSolver = StructuralSolver()
     scheme: Scheme = Scheme()
     motion: Motion = Motion()
     probes: Probes = Probes()
@@ -150,8 +217,25 @@ class Case(Strict):
 
     @model_validator(mode="after")
     def _geometry(self):
-        L, H, dx = self.tank.length, self.tank.height, self.resolution.spacing
-        problems = []
+        L, H = self.tank.length, self.tank.height
+        problems = _solid_problems(self) + _motion_problems(self)
+        if not self.fluid.blocks:
+            if not self.solids:
+                problems.append("fluid.blocks and solids: the case has neither water nor a solid")
+            elif self.solver.time_step is None:
+                problems.append("solver.time_step: required for a case without fluid")
+            if problems:
+                raise ValueError("; ".join(problems))
+            return self
+        if self.solids:
+            problems.append(
+                "solids: fluid and solids in one case need the SPH-FEM coupling, which this "
+                "version does not have yet; run them as separate cases"
+            )
+        if self.resolution is None:
+            raise ValueError("resolution: required for a case with fluid")
+        dx = self.resolution.spacing
+
         for k, b in enumerate(self.fluid.blocks):
             for axis, (lo, hi), top in (("x", b.x, L), ("y", b.y, H)):
                 if lo < 0 or hi > top:
@@ -175,14 +259,6 @@ class Case(Strict):
                 problems.append(
                     f"probes.surface.{name} = {x}: outside the tank, allowed 0 <= x <= {L}"
                 )
-        for axis in ("x", "y"):
-            sig = getattr(self.motion, axis)
-            if isinstance(sig, Record):
-                problems += _record_problems(sig, f"motion.{axis}", self.end_time)
-        if self.motion.roll is not None and isinstance(self.motion.roll.signal, Record):
-            problems += _record_problems(
-                self.motion.roll.signal, "motion.roll.signal", self.end_time
-            )
         if problems:
             raise ValueError("; ".join(problems))
         return self
@@ -194,7 +270,7 @@ class Case(Strict):
 
     @property
     def water_height(self) -> float:
-        return max(b.y[1] for b in self.fluid.blocks)
+        return max((b.y[1] for b in self.fluid.blocks), default=0.0)
 
     @property
     def sound_speed(self) -> float:
@@ -205,11 +281,49 @@ class Case(Strict):
     def resolved(self) -> dict:
         """The case with every default filled in, as plain data (TOML-writable)."""
         data = self.model_dump(mode="json", exclude_none=True)
-        data["fluid"]["sound_speed"] = self.sound_speed
+        if self.fluid.blocks:
+            data["fluid"]["sound_speed"] = self.sound_speed
+
         return data
 
 
+def _motion_problems(case) -> list[str]:
+    problems = []
+    for axis in ("x", "y"):
+        sig = getattr(case.motion, axis)
+        if isinstance(sig, Record):
+            problems += _record_problems(sig, f"motion.{axis}", case.end_time)
+    if case.motion.roll is not None and isinstance(case.motion.roll.signal, Record):
+        problems += _record_problems(case.motion.roll.signal, "motion.roll.signal", case.end_time)
+    return problems
+
+
+def _solid_problems(case) -> list[str]:
+
+    problems = []
+    L, H = case.tank.length, case.tank.height
+    names = [s.name for s in case.solids]
+    if len(set(names)) != len(names):
+        problems.append(f"solids: names must be unique, got {names}")
+    for k, s in enumerate(case.solids):
+        d = np.asarray(s.direction) / math.hypot(*s.direction)
+        n = np.array([-d[1], d[0]])
+        corners = [
+            np.asarray(s.base) + a * s.length * d + b * 0.5 * s.thickness * n
+            for a in (0, 1)
+            for b in (-1, 1)
+        ]
+        if any(not (-1e-12 <= c[0] <= L + 1e-12 and -1e-12 <= c[1] <= H + 1e-12) for c in corners):
+            problems.append(
+                f"solids[{k}] ({s.name}): the plate leaves the tank [0, {L}] x [0, {H}]"
+            )
+        if s.thickness > s.length:
+            problems.append(f"solids[{k}].thickness = {s.thickness}: larger than its length")
+    return problems
+
+
 def _record_problems(rec: Record, where: str, end_time: float) -> list[str]:
+
     from sphfem.motion import read_record
 
     try:

@@ -60,12 +60,18 @@ def run(
         console.print(f"[red]error:[/red] {exc}", highlight=False)
         raise typer.Exit(2) from None
     sim = Simulation(case)
+    parts = []
+    if case.fluid.blocks:
+        parts.append(
+            f"{len(sim.state.mass)} particles, dx = {case.resolution.spacing:g} m, "
+            f"c0 = {case.sound_speed:g} m/s"
+        )
+    parts += [f"solid {b.name}: {len(b.mesh.elements)} elements" for b in sim.solids]
     console.print(
-        f"[bold]{case.name}[/bold]: {len(sim.state.mass)} particles, "
-        f"dx = {case.resolution.spacing:g} m, c0 = {case.sound_speed:g} m/s, "
-        f"end_time = {case.end_time:g} s -> {out}",
+        f"[bold]{case.name}[/bold]: {'; '.join(parts)}; end_time = {case.end_time:g} s -> {out}",
         highlight=False,
     )
+
     progress = Progress(
         TextColumn("t = {task.completed:.4f} / {task.total:g} s"),
         BarColumn(),
@@ -97,9 +103,9 @@ def run(
             raise typer.Exit(3) from None
         progress.update(task, completed=case.end_time, step=sim.state.step)
     rate = result.particles * result.steps / max(result.wall_time, 1e-9)
+    throughput = f"{rate:.3g} particle-steps/s" if result.particles else "solid only"
     console.print(
-        f"done: {result.steps} steps in {result.wall_time:.1f} s "
-        f"({rate:.3g} particle-steps/s); results in {out}",
+        f"done: {result.steps} steps in {result.wall_time:.1f} s ({throughput}); results in {out}",
         highlight=False,
     )
 

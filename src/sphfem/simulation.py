@@ -34,6 +34,7 @@ from sphfem.motion import (
     frame_power,
     read_record,
 )
+from sphfem.solid.body import SolidBody
 
 # Particles are renumbered into cell order this often: as the flow mixes them,
 # the neighbour loops would otherwise gather from all over memory (measured
@@ -129,7 +130,21 @@ class FluidState:
 
 def initial_state(case: Case) -> FluidState:
     """Particles on the lattice, at rest, with hydrostatic density below each block's top."""
+    if not case.fluid.blocks:  # a solid-only case: the state only keeps the clock
+        e1, e2 = np.zeros(0), np.zeros((0, 2))
+        return FluidState(
+            t=0.0,
+            step=0,
+            pos=e2,
+            vel=e2,
+            rho=e1,
+            mass=e1,
+            acc_prev=e2,
+            drho_prev=e1,
+            ids=np.zeros(0, dtype=np.int64),
+        )
     pos = lattice_points(case)
+
     rho0, c0, dx = case.fluid.density, case.sound_speed, case.resolution.spacing
     top = np.zeros(len(pos))
     for b in case.fluid.blocks:
@@ -171,9 +186,13 @@ class Simulation:
 
     def __init__(self, case: Case):
         self.case = case
-        self.scheme = scheme_from_case(case)
+        self.scheme = scheme_from_case(case) if case.fluid.blocks else None
         self.motion = motion_from_case(case)
         self.state = initial_state(case)
+        self.solids = [SolidBody(spec, case.solver) for spec in case.solids]
+        kin0 = self.motion.kinematics(0.0)
+        for body in self.solids:
+            body.start(self.motion, kin0, case.gravity)
         self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
             -1, 2
         )
@@ -229,6 +248,21 @@ class Simulation:
             state = state.reordered(self.scheme.cell_order(state.pos))
         return state
 
+    def advance_solids(self, kin, dt):
+        """Each solid from t to t + dt under gravity, frame forces and its own loads."""
+        kin_next = self.motion.kinematics(kin.t + dt)
+        for body in self.solids:
+            body.advance(self.motion, kin, kin_next, self.case.gravity, dt)
+            if not np.all(np.isfinite(body.state.u)):
+                raise SimulationUnstable(
+                    f"unstable at t = {kin.t + dt:.6g} s: solid {body.name} has a NaN/inf "
+                    "displacement",
+                    -1,
+                    kin.t + dt,
+                    -1,
+                    (float("nan"), float("nan")),
+                )
+
     def check(self, state: FluidState):
 
         L, H = self.case.tank.length, self.case.tank.height
@@ -259,7 +293,6 @@ class Simulation:
             "t": "s",
             "dt": "s",  # the step that led to this row
             "step": "",
-            "particles": "",
             "x_tank": "m",
             "y_tank": "m",
             "vx_tank": "m/s",
@@ -269,6 +302,16 @@ class Simulation:
             "roll": "rad",
             "roll_rate": "rad/s",
             "roll_acc": "rad/s^2",
+        }
+        if self.scheme is not None:
+            cols |= self.fluid_columns()
+        for body in self.solids:
+            cols |= body.columns()
+        return cols
+
+    def fluid_columns(self) -> dict[str, str]:
+        cols = {
+            "particles": "",
             "kinetic": "J/m",
             "potential": "J/m",
             "compressive": "J/m",
@@ -283,19 +326,10 @@ class Simulation:
         return cols
 
     def measure(self, state, kin, fld, vel_n, rho_n) -> dict[str, float]:
-        m, rho0, c0 = state.mass, self.case.fluid.density, self.case.sound_speed
-        (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
-        kinetic = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", vel_n, vel_n)))
-        potential = -float(np.sum(m * (gx * state.pos[:, 0] + gy * state.pos[:, 1])))
-        compressive = compressive_energy(rho_n, m, rho0, c0)
-        energy = kinetic + potential + compressive
-        if self.energy0 is None:
-            self.energy0 = energy - state.frame_work
         row = {
             "t": state.t,
             "dt": state.dt_prev,
             "step": state.step,
-            "particles": len(m),
             "x_tank": kin.x,
             "y_tank": kin.y,
             "vx_tank": kin.vx,
@@ -305,6 +339,24 @@ class Simulation:
             "roll": kin.theta,
             "roll_rate": kin.omega,
             "roll_acc": kin.alpha,
+        }
+        if self.scheme is not None:
+            row |= self.measure_fluid(state, kin, fld, vel_n, rho_n)
+        for body in self.solids:
+            row |= body.measure()
+        return row
+
+    def measure_fluid(self, state, kin, fld, vel_n, rho_n) -> dict[str, float]:
+        m, rho0, c0 = state.mass, self.case.fluid.density, self.case.sound_speed
+        (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
+        kinetic = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", vel_n, vel_n)))
+        potential = -float(np.sum(m * (gx * state.pos[:, 0] + gy * state.pos[:, 1])))
+        compressive = compressive_energy(rho_n, m, rho0, c0)
+        energy = kinetic + potential + compressive
+        if self.energy0 is None:
+            self.energy0 = energy - state.frame_work
+        row = {
+            "particles": len(m),
             "kinetic": kinetic,
             "potential": potential,
             "compressive": compressive,
@@ -356,14 +408,22 @@ class Simulation:
         try:
             while True:
                 kin = self.motion.kinematics(state.t)
-                fld, vel_n, rho_n, acc, drho, xsph = self.fluid_rates(state, kin)
+                if self.scheme is not None:
+                    fld, vel_n, rho_n, acc, drho, xsph = self.fluid_rates(state, kin)
+                    dt_max = self.time_step(vel_n, acc)
+                else:
+                    fld = vel_n = rho_n = None
+                    dt_max = case.solver.time_step
                 finished = state.t >= case.end_time - 1e-12
                 outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
-
                 if finished:
                     break
-                dt = land_on(outputs.next_event(case.end_time), state.t, self.time_step(vel_n, acc))
-                state = self.advance(state, kin, vel_n, acc, drho, xsph, dt)
+                dt = land_on(outputs.next_event(case.end_time), state.t, dt_max)
+                self.advance_solids(kin, dt)
+                if self.scheme is not None:
+                    state = self.advance(state, kin, vel_n, acc, drho, xsph, dt)
+                else:
+                    state = replace(state, t=state.t + dt, step=state.step + 1, dt_prev=dt)
 
                 outputs.after_step(state)
                 if progress is not None:

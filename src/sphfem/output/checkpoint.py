@@ -20,6 +20,13 @@ def write_checkpoint(path: Path, arrays: dict[str, np.ndarray], scalars: dict[st
 
 def read_checkpoint(path: Path):
     with h5py.File(path, "r") as f:
-        arrays = {k: np.asarray(f[k][:]) for k in f}
+        arrays = {}
+        f.visititems(
+            lambda name, obj: (
+                arrays.__setitem__(name, np.asarray(obj[()]))
+                if isinstance(obj, h5py.Dataset)
+                else None
+            )
+        )
         scalars = dict(f.attrs)
     return arrays, scalars

@@ -27,6 +27,7 @@ class Outputs:
         self.next_series = self.next_snap = 0.0
         self.next_ckpt = self.ckpt_dt
         self.snapshots = None
+        self.solid_snapshots = []
         self.series = None
 
     def start_state(self, state):
@@ -39,6 +40,8 @@ class Outputs:
                 **{k: scalars[k].item() for k in state.SCALARS},
             )
             sim.energy0 = float(scalars["energy0"])
+            for body in sim.solids:
+                body.restore(arrays, state.t)
             self.next_series, self.next_snap, self.next_ckpt = (
                 float(scalars["next_series"]),
                 float(scalars["next_snap"]),
@@ -49,6 +52,9 @@ class Outputs:
         self.series = Series(sim.series_columns(), path, resume_until=resume_t)
         if self.folder is not None and self.snap_dt > 0:
             self.snapshots = Snapshots(self.folder / "snapshots")
+            self.solid_snapshots = [
+                Snapshots(self.folder / "snapshots", f"solid_{b.name}") for b in sim.solids
+            ]
         if self.folder is not None:
             write_status(self.folder, state="running", t=state.t, step=state.step)
         # the next step after a checkpoint re-measures at the checkpoint time: drop that row
@@ -80,9 +86,16 @@ class Outputs:
         t = state.t
         if self._due(t, self.next_series, final):
             self.series.append(self.sim.measure(state, kin, fld, vel_n, rho_n))
-
             self.next_series = self._advance(t, self.next_series, self.series_dt)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
+            for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
+                u = body.displacement()
+                snaps.write(
+                    t, body.mesh.nodes + u, {"displacement": u}, cells=("quad", body.mesh.elements)
+                )
+            self.next_snap = self._advance(t, self.next_snap, self.snap_dt)
+            if self.sim.scheme is None:
+                return
             p = self.sim.scheme.p
             self.snapshots.write(
                 t,
@@ -94,7 +107,6 @@ class Outputs:
                     "id": state.ids,
                 },
             )
-            self.next_snap = self._advance(t, self.next_snap, self.snap_dt)
 
     def after_step(self, state):
         if self.folder is None or self.ckpt_dt <= 0 or state.t < self.next_ckpt - EPS:
@@ -110,9 +122,10 @@ class Outputs:
             "next_snap": self.next_snap,
             "next_ckpt": self.next_ckpt,
         }
-        write_checkpoint(
-            self.folder / "checkpoint.h5", {k: getattr(state, k) for k in state.ARRAYS}, scalars
-        )
+        arrays = {k: getattr(state, k) for k in state.ARRAYS}
+        for body in self.sim.solids:
+            arrays |= body.arrays()
+        write_checkpoint(self.folder / "checkpoint.h5", arrays, scalars)
         write_status(self.folder, state="running", t=state.t, step=state.step)
 
     def close(self, failed: str | None = None):

@@ -19,8 +19,9 @@ class Snapshots:
             for ds in ET.parse(pvd).getroot().iter("DataSet"):
                 self.entries.append((float(ds.get("timestep")), ds.get("file")))
 
-    def write(self, t: float, points: np.ndarray, data: dict[str, np.ndarray]):
-        """Write one snapshot; points (N, 2); data arrays (N,) or (N, 2)."""
+    def write(self, t: float, points: np.ndarray, data: dict[str, np.ndarray], cells=None):
+        """Write one snapshot; points (N, 2); data arrays (N,) or (N, 2) per point;
+        cells (type, connectivity), default one vertex per point."""
         self.entries = [e for e in self.entries if e[0] < t - 1e-12]
         index = len(self.entries)
         fname = f"{self.name}_{index:05d}.vtu"
@@ -29,9 +30,9 @@ class Snapshots:
         for k, v in data.items():
             v = np.asarray(v)
             point_data[k] = np.column_stack([v, np.zeros(len(v))]) if v.ndim == 2 else v
-        mesh = meshio.Mesh(
-            pts3, [("vertex", np.arange(len(points)).reshape(-1, 1))], point_data=point_data
-        )
+        if cells is None:
+            cells = ("vertex", np.arange(len(points)).reshape(-1, 1))
+        mesh = meshio.Mesh(pts3, [cells], point_data=point_data)
         meshio.write(self.folder / fname, mesh, binary=True)
         self.entries.append((t, fname))
         self._write_pvd()

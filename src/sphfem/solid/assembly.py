@@ -3,11 +3,17 @@
 `Assembler` maps every entry of every element matrix to its slot in the
 CSR data array of the free degrees of freedom (or to -1 for a clamped one);
 assembling is then one Numba loop that adds element entries into `data`.
+The same entries also map into LAPACK's symmetric band storage: the meshes
+number nodes through the thickness first, so a baffle's matrix has a
+half-bandwidth of 13 and its banded Cholesky factorisation (a sparse direct
+factorisation for this pattern) costs a few tens of microseconds, where
+SuperLU on the CSR matrix takes most of a millisecond.
 """
 
 import numpy as np
 import scipy.sparse as sp
 from numba import njit
+from scipy.linalg import lapack
 
 
 @njit(cache=True)
@@ -67,6 +73,19 @@ class Assembler:
         slots[keep] = start + pos
         self.slots = slots
         self.n_free = n
+        # LAPACK upper band storage ab[kd + i - j, j] (i <= j) of the same matrix, flattened
+        self.kd = int(np.max(np.abs(r - c))) if len(r) else 0
+        band = -np.ones(rows.shape, dtype=np.int64)
+        upper = keep & (rows <= cols)
+        band[upper] = (self.kd + rows[upper] - cols[upper]) * n + cols[upper]
+        self.band_slots = band
+
+    def band_data(self, ke: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Upper band storage, shape (kd + 1, n_free), of sum_e ke[e] (symmetric ke)."""
+        if out is None:
+            out = np.empty((self.kd + 1, self.n_free))
+        _scatter_matrix(self.band_slots, ke, out.reshape(-1))
+        return out
 
     def matrix_data(self, ke: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """CSR data of sum_e ke[e] over the free dofs (ke: (n_el, 8, 8))."""
@@ -90,3 +109,19 @@ class Assembler:
         full = np.zeros(self.n_dof)
         full[self.free] = free_values
         return full
+
+
+class BandedCholesky:
+    """Factor an SPD matrix in upper band storage (LAPACK dpbtrf); solve with dpbtrs."""
+
+    def __init__(self, ab: np.ndarray):
+        c, info = lapack.dpbtrf(ab, lower=0, overwrite_ab=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"matrix not positive definite (dpbtrf info {info})")
+        self.c = c
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        x, info = lapack.dpbtrs(self.c, b, lower=0)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dpbtrs info {info}")
+        return x

@@ -3,8 +3,10 @@
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.sparse.linalg import splu
 
+from sphfem.solid.assembly import BandedCholesky
 from sphfem.solid.model import Structure
 
 
@@ -60,39 +62,67 @@ class WilsonTheta:
         s, th = self.s, self.theta
         tau = th * dt
         mu = s.damping
-        c_m = 6.0 / tau**2 + 3.0 * mu / tau
-        k_data, f_int = s.tangent_and_force(s.asm.expand(st.u), st.modes)
+        c_m = 6.0 / tau**2 + 3.0 * mu / tau  # K^ = K_T + c_m M, since C = mu M
+        k_band, f_int = s.tangent_band_and_force(s.asm.expand(st.u), st.modes)
         r_tau = load_t + th * (load_next - load_t)
-        rhs = (
-            r_tau
-            - f_int
-            + self.mass @ (6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a))
+        out_of_balance = r_tau - f_int  # a new array: f_int is the model's work array
+        rhs = out_of_balance + self.mass @ (
+            6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a)
         )
-        lu = factorize(s, k_data + c_m * s.mass_data)
-        du_tau = lu.solve(rhs)
-        modes = st.modes.copy()
-        s.update_modes(s.asm.expand(du_tau), modes)
-        for _ in range(self.iterations):
-            # residual at t + tau with the current du_tau
-            a_tau = st.a + 6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 3.0 * st.a
-            v_tau = 3.0 / tau * du_tau - 2.0 * st.v - 0.5 * tau * st.a
-            k_it, f_it = s.tangent_and_force(s.asm.expand(st.u + du_tau), modes)
-            res = r_tau - f_it - self.mass @ (a_tau + mu * v_tau)
-            if np.linalg.norm(res) <= self.tol * max(np.linalg.norm(r_tau - f_int), 1e-300):
-                break
-            corr = factorize(s, k_it + c_m * s.mass_data).solve(res)
-            s.update_modes(s.asm.expand(corr), modes)
-            du_tau = du_tau + corr
-        da = (6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 3.0 * st.a) / th
-        dv = dt * st.a + 0.5 * dt * da
-        du = dt * st.v + 0.5 * dt**2 * st.a + dt**2 / 6.0 * da
-        # modes follow the displacement actually reached at t + dt (massless, linear in du)
+        du_tau = self._factor(k_band, c_m).solve(rhs)
+        if self.iterations:
+            du_tau = self._equilibrate(st, du_tau, r_tau, out_of_balance, tau, c_m)
+        u, v, a, du = wilson_update(st.u, st.v, st.a, du_tau, dt, th)
+        # the modes follow the displacement reached at t + dt (massless, linear in du)
         modes = st.modes.copy()
         if self.iterations:  # the recovery data must again be that of the state at t
-            s.tangent_and_force(s.asm.expand(st.u), modes)
+            s.tangent_band_and_force(s.asm.expand(st.u), modes)
         s.update_modes(s.asm.expand(du), modes)
+        return SolidState(st.t + dt, u, v, a, modes)
 
-        return SolidState(st.t + dt, st.u + du, st.v + dv, st.a + da, modes)
+    def _factor(self, k_band, c_m):
+        """K^ = K_T + c_m M is SPD unless the body buckles within a large step: banded
+        Cholesky, with SuperLU on the CSR form as the fallback."""
+        s = self.s
+        try:
+            return BandedCholesky(k_band + c_m * s.mass_band)
+        except np.linalg.LinAlgError:
+            return factorize(s, s.asm.matrix_data(s.kc) + c_m * s.mass_data)
+
+    def _equilibrate(self, st, du_tau, r_tau, out_of_balance, tau, c_m):
+        """Newton iterations on the equilibrium at t + tau."""
+        s, mu = self.s, self.s.damping
+        modes = st.modes.copy()
+        s.update_modes(s.asm.expand(du_tau), modes)
+        scale = max(np.linalg.norm(out_of_balance), 1e-300)
+        for _ in range(self.iterations):
+            a_tau = 6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 2.0 * st.a
+            v_tau = 3.0 / tau * du_tau - 2.0 * st.v - 0.5 * tau * st.a
+            k_band, f_it = s.tangent_band_and_force(s.asm.expand(st.u + du_tau), modes)
+            res = r_tau - f_it - self.mass @ (a_tau + mu * v_tau)
+            if np.linalg.norm(res) <= self.tol * scale:
+                break
+            corr = self._factor(k_band, c_m).solve(res)
+            s.update_modes(s.asm.expand(corr), modes)
+            du_tau = du_tau + corr
+        return du_tau
+
+
+@njit(cache=True)
+def wilson_update(u, v, a, du_tau, dt, theta):
+    """State at t + dt from the increment du_tau at t + tau (METHOD.md section 3):
+    da = ((6/tau^2) du_tau - (6/tau) v - 3 a) / theta, dv = dt a + dt/2 da,
+    du = dt v + dt^2/2 a + dt^2/6 da. Returns (u, v, a, du) at t + dt."""
+    tau = theta * dt
+    n = u.shape[0]
+    u1, v1, a1, du = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        da = (6.0 / tau**2 * du_tau[i] - 6.0 / tau * v[i] - 3.0 * a[i]) / theta
+        du[i] = dt * v[i] + 0.5 * dt * dt * a[i] + dt * dt / 6.0 * da
+        u1[i] = u[i] + du[i]
+        v1[i] = v[i] + dt * a[i] + 0.5 * dt * da
+        a1[i] = a[i] + da
+    return u1, v1, a1, du
 
 
 def static_solve(structure: Structure, load, steps=1, tol=1e-8, max_iter=30):

@@ -94,16 +94,21 @@ def reference_gradients(nodes, elements):
     return grads, wdet, nval
 
 
-@njit(cache=True, inline="always")
-def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe):
-    """12 x 12 tangent and 12 internal force of element e (dofs: 4 nodes, then 2 modes)."""
+@njit(cache=True, inline="always", fastmath=True)
+def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
+    """12 x 12 tangent and 12 internal force of element e (dofs: 4 nodes, then 2 modes).
+
+    ke, fe, b (3 x 12) are work arrays owned by the element: no allocation here.
+    """
     for p in range(12):
         fe[p] = 0.0
         for q in range(12):
             ke[p, q] = 0.0
-    b = np.empty((3, 12))
     for g in range(4):
-        h = np.zeros((2, 2))
+        h00 = 0.0
+        h01 = 0.0
+        h10 = 0.0
+        h11 = 0.0
         for a in range(6):
             if a < 4:
                 ux = disp[2 * elements[e, a]]
@@ -111,15 +116,16 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe):
             else:
                 ux = alpha[e, 2 * (a - 4)]
                 uy = alpha[e, 2 * (a - 4) + 1]
-            for j in range(2):
-                h[0, j] += ux * grads[e, g, a, j]
-                h[1, j] += uy * grads[e, g, a, j]
-        f11, f12, f21, f22 = 1.0 + h[0, 0], h[0, 1], h[1, 0], 1.0 + h[1, 1]
+            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            h00 += ux * g1
+            h01 += ux * g2
+            h10 += uy * g1
+            h11 += uy * g2
+        f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
         # E = (H + H^T + H^T H) / 2, not (F^T F - I) / 2, which cancels digits at small strain
-        e11 = h[0, 0] + 0.5 * (h[0, 0] * h[0, 0] + h[1, 0] * h[1, 0])
-        e22 = h[1, 1] + 0.5 * (h[0, 1] * h[0, 1] + h[1, 1] * h[1, 1])
-        g12 = h[0, 1] + h[1, 0] + h[0, 0] * h[0, 1] + h[1, 0] * h[1, 1]  # 2 E12
-
+        e11 = h00 + 0.5 * (h00 * h00 + h10 * h10)
+        e22 = h11 + 0.5 * (h01 * h01 + h11 * h11)
+        g12 = h01 + h10 + h00 * h01 + h10 * h11  # 2 E12
         s11 = dmat[0, 0] * e11 + dmat[0, 1] * e22 + dmat[0, 2] * g12
         s22 = dmat[1, 0] * e11 + dmat[1, 1] * e22 + dmat[1, 2] * g12
         s12 = dmat[2, 0] * e11 + dmat[2, 1] * e22 + dmat[2, 2] * g12
@@ -134,65 +140,96 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe):
             b[2, 2 * a + 1] = f21 * g2 + f22 * g1
         for p in range(12):
             fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
-            db0 = dmat[0, 0] * b[0, p] + dmat[0, 1] * b[1, p] + dmat[0, 2] * b[2, p]
-            db1 = dmat[1, 0] * b[0, p] + dmat[1, 1] * b[1, p] + dmat[1, 2] * b[2, p]
-            db2 = dmat[2, 0] * b[0, p] + dmat[2, 1] * b[1, p] + dmat[2, 2] * b[2, p]
+            db0 = w * (dmat[0, 0] * b[0, p] + dmat[0, 1] * b[1, p] + dmat[0, 2] * b[2, p])
+            db1 = w * (dmat[1, 0] * b[0, p] + dmat[1, 1] * b[1, p] + dmat[1, 2] * b[2, p])
+            db2 = w * (dmat[2, 0] * b[0, p] + dmat[2, 1] * b[1, p] + dmat[2, 2] * b[2, p])
             for q in range(p, 12):
-                ke[p, q] += w * (b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2)
+                ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
         for a in range(6):
             ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
-            sa1 = s11 * ga1 + s12 * ga2
-            sa2 = s12 * ga1 + s22 * ga2
+            sa1 = w * (s11 * ga1 + s12 * ga2)
+            sa2 = w * (s12 * ga1 + s22 * ga2)
             for c in range(a, 6):
-                kg = w * (sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1])
+                kg = sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1]
                 ke[2 * a, 2 * c] += kg
                 ke[2 * a + 1, 2 * c + 1] += kg
-    # symmetric: fill the lower triangle (the geometric part was added for c >= a,
-    # which for a = c puts kg on the diagonal and for c > a on the upper triangle)
+    # symmetric: the loops above filled the upper triangle (q >= p; c >= a)
     for p in range(12):
         for q in range(p):
             ke[p, q] = ke[q, p]
 
 
-@njit(cache=True, parallel=True)
-def element_system(elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f):
+@njit(cache=True, inline="always", fastmath=True)
+def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f):
+    """Eliminate the 4 mode dofs of one element by Gaussian elimination (partial pivoting)
+    on the augmented system [Kii | Kic fi] held in aug (4 x 13)."""
+    for r in range(4):
+        for c in range(4):
+            aug[r, c] = ke[8 + r, 8 + c]
+        for c in range(8):
+            aug[r, 4 + c] = ke[8 + r, c]
+        aug[r, 12] = fe[8 + r]
+    for col in range(4):
+        piv = col
+        for r in range(col + 1, 4):
+            if abs(aug[r, col]) > abs(aug[piv, col]):
+                piv = r
+        if piv != col:
+            for c in range(13):
+                tmp = aug[col, c]
+                aug[col, c] = aug[piv, c]
+                aug[piv, c] = tmp
+        inv = 1.0 / aug[col, col]
+        for c in range(col, 13):
+            aug[col, c] *= inv
+        for r in range(4):
+            if r != col:
+                fac = aug[r, col]
+                if fac != 0.0:
+                    for c in range(col, 13):
+                        aug[r, c] -= fac * aug[col, c]
+    # aug[:, 4:12] = Kii^-1 Kic, aug[:, 12] = Kii^-1 fi
+    for p in range(8):
+        acc = 0.0
+        for r in range(4):
+            acc += ke[p, 8 + r] * aug[r, 12]
+        fc[e, p] = fe[p] - acc
+        for q in range(8):
+            acc = 0.0
+            for r in range(4):
+                acc += ke[p, 8 + r] * aug[r, 4 + q]
+            kc[e, p, q] = ke[p, q] - acc
+    for r in range(4):
+        recover_f[e, r] = aug[r, 12]
+        for q in range(8):
+            recover_k[e, r, q] = aug[r, 4 + q]
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def element_system(elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f, work):
     """Condensed tangents kc (n_el, 8, 8) and internal forces fc (n_el, 8).
 
     Internal modes are eliminated: kc = Kcc - Kci Kii^-1 Kic, fc = fc - Kci Kii^-1 fi,
     and recover_k = Kii^-1 Kic (n_el, 4, 8), recover_f = Kii^-1 fi (n_el, 4), so that
-    after a solve d_alpha = -(recover_f + recover_k du_e).
+    after a solve d_alpha = -(recover_f + recover_k du_e). `work` is (n_el, 20, 13):
+    each element's scratch space (12 x 12 tangent, force, B, augmented system).
     """
     n_el = elements.shape[0]
     for e in prange(n_el):
-        ke = np.empty((12, 12))
-        fe = np.empty(12)
-        _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe)
-        kii = ke[8:, 8:].copy()
-        kic = ke[8:, :8].copy()
-        rhs = np.empty((4, 9))
-        rhs[:, :8] = kic
-        rhs[:, 8] = fe[8:]
-        sol = np.linalg.solve(kii, rhs)
-        for p in range(8):
-            acc = 0.0
-            for r in range(4):
-                acc += ke[p, 8 + r] * sol[r, 8]
-            fc[e, p] = fe[p] - acc
-            for q in range(8):
-                acc = 0.0
-                for r in range(4):
-                    acc += ke[p, 8 + r] * sol[r, q]
-                kc[e, p, q] = ke[p, q] - acc
-        for r in range(4):
-            recover_f[e, r] = sol[r, 8]
-            for q in range(8):
-                recover_k[e, r, q] = sol[r, q]
+        w = work[e]
+        ke = w[:12, :12]
+        fe = w[12, :12]
+        b = w[13:16, :12]
+        aug = w[16:20, :13]
+        _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b)
+        _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def update_modes(elements, du, alpha, recover_k, recover_f):
-    """alpha += -(Kii^-1 fi + Kii^-1 Kic du_e) for every element, in place."""
-    for e in prange(elements.shape[0]):
+    """alpha += -(Kii^-1 fi + Kii^-1 Kic du_e) for every element, in place (serial: a
+    few flops per element, less than a parallel launch costs)."""
+    for e in range(elements.shape[0]):
         for r in range(4):
             acc = recover_f[e, r]
             for a in range(4):
@@ -220,3 +257,34 @@ def element_mass(elements, wdet, nval, density, lumped):
                     me[e, a, b] = 0.0
                 me[e, a, a] = s
     return me
+
+
+@njit(cache=True)
+def strain_energy(elements, disp, alpha, grads, wdet, dmat):
+    """Stored energy sum_e int (1/2) E : D : E dV (St Venant-Kirchhoff)."""
+    total = 0.0
+    for e in range(elements.shape[0]):
+        for g in range(4):
+            h00 = h01 = h10 = h11 = 0.0
+            for a in range(6):
+                if a < 4:
+                    ux = disp[2 * elements[e, a]]
+                    uy = disp[2 * elements[e, a] + 1]
+                else:
+                    ux = alpha[e, 2 * (a - 4)]
+                    uy = alpha[e, 2 * (a - 4) + 1]
+                h00 += ux * grads[e, g, a, 0]
+                h01 += ux * grads[e, g, a, 1]
+                h10 += uy * grads[e, g, a, 0]
+                h11 += uy * grads[e, g, a, 1]
+            ev = (
+                h00 + 0.5 * (h00 * h00 + h10 * h10),
+                h11 + 0.5 * (h01 * h01 + h11 * h11),
+                h01 + h10 + h00 * h01 + h10 * h11,
+            )
+            w = 0.0
+            for i in range(3):
+                for j in range(3):
+                    w += ev[i] * dmat[i, j] * ev[j]
+            total += 0.5 * w * wdet[e, g]
+    return total

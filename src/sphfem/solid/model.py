@@ -10,6 +10,7 @@ from sphfem.solid.element import (
     element_mass,
     element_system,
     reference_gradients,
+    strain_energy,
     update_modes,
 )
 from sphfem.solid.mesh import PlateMesh
@@ -41,12 +42,16 @@ class Structure:
         me2[:, 0::2, 0::2] = me
         me2[:, 1::2, 1::2] = me
         self.mass_data = self.asm.matrix_data(me2)
+        self.mass_band = self.asm.band_data(me2)
+        self.k_band = np.empty_like(self.mass_band)
+
         self._me2 = me2
         # work arrays of the element loop
         self.kc = np.empty((n_el, 8, 8))
         self.fc = np.empty((n_el, 8))
         self.recover_k = np.empty((n_el, 4, 8))
         self.recover_f = np.empty((n_el, 4))
+        self._work = np.empty((n_el, 20, 13))
         self.k_data = np.empty_like(self.mass_data)
         self.f_int = np.empty(self.asm.n_free)
 
@@ -61,6 +66,25 @@ class Structure:
     def tangent_and_force(self, u_full, modes):
         """(K_T CSR data, f_int free vector) at the full displacement u_full; the
         recovery data for the modes is kept for `update_modes`."""
+        self._elements(u_full, modes)
+        self.asm.matrix_data(self.kc, self.k_data)
+        self.asm.vector(self.fc, self.f_int)
+        return self.k_data, self.f_int
+
+    def tangent_band_and_force(self, u_full, modes):
+        """As `tangent_and_force`, with K_T in upper band storage (kd + 1, n_free)."""
+        self._elements(u_full, modes)
+        self.asm.band_data(self.kc, self.k_band)
+        self.asm.vector(self.fc, self.f_int)
+        return self.k_band, self.f_int
+
+    def update_modes(self, du_full, modes):
+        """Recover the modes after a displacement increment du (linearised at the last
+        `tangent_and_force` state)."""
+        update_modes(self.mesh.elements, du_full, modes, self.recover_k, self.recover_f)
+
+    def _elements(self, u_full, modes):
+        """Condensed element tangents and forces at (u_full, modes), into self.kc, self.fc."""
         element_system(
             self.mesh.elements,
             u_full,
@@ -72,25 +96,25 @@ class Structure:
             self.fc,
             self.recover_k,
             self.recover_f,
+            self._work,
         )
-        self.asm.matrix_data(self.kc, self.k_data)
-        self.asm.vector(self.fc, self.f_int)
-        return self.k_data, self.f_int
-
-    def update_modes(self, du_full, modes):
-        """Recover the modes after a displacement increment du (linearised at the last
-        `tangent_and_force` state)."""
-        update_modes(self.mesh.elements, du_full, modes, self.recover_k, self.recover_f)
 
     # -- loads ----------------------------------------------------------------------------
     def mass_matrix(self):
         return self.asm.matrix(self.mass_data)
 
-    def body_force(self, bx, by):
-        """Free-dof load of a uniform acceleration field (bx, by): int rho N^T b dV."""
-        b = np.tile([bx, by], len(self.mesh.nodes))
+    def body_force(self, bx, by=None):
+        """Free-dof load of an acceleration field: int rho N^T b dV, with b uniform
+        (bx, by) or given per node as an (n_nodes, 2) array bx (interpolated by N)."""
+        if by is None:
+            b = np.asarray(bx, dtype=float).ravel()
+        else:
+            b = np.tile([bx, by], len(self.mesh.nodes))
         fe = np.einsum("epq,eq->ep", self._me2, b[self.asm.edofs])
         return self.asm.vector(fe)
+
+    def strain_energy(self, u_full, modes):
+        return strain_energy(self.mesh.elements, u_full, modes, self.grads, self.wdet, self.dmat)
 
     def nodal_force(self, node, fx, fy):
         f = np.zeros(self.asm.n_dof)

@@ -1,0 +1,120 @@
+"""A solid of a case: its mesh, model, integrator, loads and named points."""
+
+import numpy as np
+
+from sphfem.solid.dynamics import SolidState, WilsonTheta
+from sphfem.solid.mesh import plate_mesh
+from sphfem.solid.model import Material, Structure
+
+FACE_SEGMENTS = {"lower": 0, "end": 1, "upper": 2, "start": 3}
+
+
+class SolidBody:
+    """Built from a case's `Solid` entry (sphfem.case.Solid) and its structural solver."""
+
+    def __init__(self, spec, solver):
+        self.spec = spec
+        self.name = spec.name
+        mesh = plate_mesh(
+            spec.base,
+            spec.length,
+            spec.thickness,
+            spec.elements_along,
+            spec.elements_through,
+            spec.direction,
+        )
+        clamped = {
+            "start": [mesh.edge_nodes("start")],
+            "end": [mesh.edge_nodes("end")],
+            "both": [mesh.edge_nodes("start"), mesh.edge_nodes("end")],
+        }[spec.clamp]
+        m = spec.material
+        self.mesh = mesh
+        self.structure = Structure(
+            mesh,
+            Material(m.young, m.poisson, m.density, m.plane),
+            np.unique(np.concatenate(clamped)),
+            damping=spec.damping,
+            lumped_mass=spec.lumped_mass,
+        )
+        self.integrator = WilsonTheta(self.structure, solver.theta, solver.iterations)
+        self.point_nodes = {
+            name: int(np.argmin(np.hypot(*(mesh.nodes - np.asarray(p)).T)))
+            for name, p in spec.points.items()
+        }
+        self.static_load = self._static_loads()
+        self.state: SolidState | None = None
+
+    def face_segments(self, face):
+        """Boundary segment indices of a mesh face (the ring runs lower, end, upper, start)."""
+        ni, nj = self.mesh.n_along, self.mesh.n_through
+        sizes = [ni, nj, ni, nj]
+        k = FACE_SEGMENTS[face]
+        start = sum(sizes[:k])
+        return np.arange(start, start + sizes[k])
+
+    def _static_loads(self):
+        s = self.structure
+        total = np.zeros(s.n_free)
+        for load in self.spec.loads:
+            if load.type == "point":
+                node = int(np.argmin(np.hypot(*(self.mesh.nodes - np.asarray(load.at)).T)))
+                total += s.nodal_force(node, *load.force)
+            else:
+                total += s.pressure_load(load.pressure, self.face_segments(load.face))
+        return total
+
+    def body_load(self, motion, kin, gravity):
+        """Gravity and the tank frame's forces on the current configuration."""
+        from sphfem.motion import add_body_forces
+
+        s = self.structure
+        x = self.mesh.nodes.copy()
+        v = np.zeros_like(x)
+        if self.state is not None:
+            x += s.asm.expand(self.state.u).reshape(-1, 2)
+            v = s.asm.expand(self.state.v).reshape(-1, 2)
+        bx, by = motion.uniform_body_force(kin, gravity)
+        b = np.zeros_like(x)
+        add_body_forces(b, x, v, bx, by, kin.omega, kin.alpha, *motion.pivot)
+        return s.body_force(b) + self.static_load
+
+    def start(self, motion, kin, gravity):
+        self.state = self.integrator.initial_state(self.body_load(motion, kin, gravity))
+
+    def advance(self, motion, kin_now, kin_next, gravity, dt):
+        r_now = self.body_load(motion, kin_now, gravity)
+        r_next = self.body_load(motion, kin_next, gravity)
+        self.state = self.integrator.step(self.state, dt, r_now, r_next)
+
+    def displacement(self):
+        """Full nodal displacement (n_nodes, 2)."""
+        return self.structure.asm.expand(self.state.u).reshape(-1, 2)
+
+    def measure(self) -> dict[str, float]:
+        s, st = self.structure, self.state
+        u = self.displacement()
+        row = {}
+        for name, node in self.point_nodes.items():
+            row[f"{self.name}_ux_{name}"] = u[node, 0]
+            row[f"{self.name}_uy_{name}"] = u[node, 1]
+        row[f"{self.name}_kinetic"] = s.kinetic_energy(st.v)
+        row[f"{self.name}_strain"] = s.strain_energy(u.ravel(), st.modes)
+        return row
+
+    def columns(self) -> dict[str, str]:
+        cols = {}
+        for name in self.point_nodes:
+            cols[f"{self.name}_ux_{name}"] = "m"
+            cols[f"{self.name}_uy_{name}"] = "m"
+        cols[f"{self.name}_kinetic"] = "J/m"
+        cols[f"{self.name}_strain"] = "J/m"
+        return cols
+
+    ARRAYS = ("u", "v", "a", "modes")
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {f"{self.name}/{k}": getattr(self.state, k) for k in self.ARRAYS}
+
+    def restore(self, arrays, t):
+        self.state = SolidState(t, *(arrays[f"{self.name}/{k}"] for k in self.ARRAYS))

@@ -1,0 +1,98 @@
+"""Solid-only cases run from case data: a suddenly loaded baffle, energy, outputs, resume."""
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+from sphfem import CaseError, Simulation
+from sphfem.case import case_from_dict
+
+E, NU, RHO, L, T = 1.0e7, 0.3, 7850.0, 0.08, 0.003
+D = E * T**3 / (12 * (1 - NU**2))
+F1 = 0.07938 * np.sqrt(E / RHO)  # analytic_checks.txt, plane strain
+P = 0.05  # N/m at the tip
+
+
+def baffle_case(**extra):
+    data = {
+        "name": "baffle",
+        "end_time": 3.0 / F1,
+        "gravity": 0.0,
+        "tank": {"length": 0.3, "height": 0.2},
+        "solids": [
+            {
+                "name": "baffle",
+                "base": [0.15, 0.0],
+                "length": L,
+                "thickness": T,
+                "material": {"young": E, "poisson": NU, "density": RHO},
+                "points": {"tip": [0.15, L]},
+                "loads": [{"type": "point", "at": [0.15, L], "force": [P, 0.0]}],
+            }
+        ],
+        "solver": {"time_step": 1.0 / F1 / 200},
+        "output": {"series_interval": 1.0 / F1 / 100},
+    }
+    data |= extra
+    return case_from_dict(data)
+
+
+def test_suddenly_loaded_baffle_swings_about_its_static_deflection():
+    """A dead tip load applied at t = 0 to the undamped baffle: the tip oscillates
+    between 0 and twice P L^3 / (3D) at the first dry frequency. The step also
+    excites the high modes, which Wilson-theta damps within the first steps (with
+    an overshoot it is known for); after the first cycle, kinetic plus strain
+    energy minus the load's work stays constant: mode 1 at dt = T1/200 keeps its
+    energy."""
+    s = Simulation(baffle_case()).run().series
+    t, ux = s["t"], s["baffle_ux_tip"]
+    static = P * L**3 / (3 * D)
+    assert abs(ux.max() / (2 * static) - 1) < 0.03
+    crossings = t[1:][np.diff(np.signbit(ux - static).astype(int)) != 0]
+    period = 2 * np.mean(np.diff(crossings))
+    print(f"peak/2 {ux.max() / 2:.4e} vs {static:.4e}; period {period:.4f} vs {1 / F1:.4f}")
+    assert abs(period * F1 - 1) < 0.02
+    work = P * ux
+    balance = (s["baffle_kinetic"] + s["baffle_strain"] - work)[t > 1 / F1]
+    print(f"energy balance drift {np.ptp(balance) / work.max():.2e} of the peak work")
+    assert np.ptp(balance) < 1e-2 * work.max()
+
+
+def test_solid_run_writes_snapshots_and_resumes_bit_for_bit(tmp_path):
+    case = baffle_case(
+        output={"series_interval": 0.01, "snapshot_interval": 0.1, "checkpoint_interval": 0.2}
+    )
+    full = Simulation(case).run(out=tmp_path / "full").series
+
+    def crash(state):
+        if state.t > 0.5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        Simulation(case).run(out=tmp_path / "cut", progress=crash)
+    resumed = Simulation(case).run(out=tmp_path / "cut", resume=True).series
+    for k in full:
+        assert np.array_equal(full[k], resumed[k]), k
+    pvd = (tmp_path / "full" / "snapshots" / "solid_baffle.pvd").read_text()
+    assert pvd.count("<DataSet") == len(np.arange(0, case.end_time, 0.1)) + 1  # + the end
+    assert json.loads((tmp_path / "full" / "status.json").read_text())["state"] == "finished"
+    with h5py.File(tmp_path / "full" / "series.h5") as f:
+        assert f["baffle_ux_tip"].attrs["unit"] == "m"
+
+
+def test_fluid_with_solid_is_refused_until_the_coupling_exists():
+    with pytest.raises(CaseError, match="need the SPH-FEM coupling"):
+        baffle_case(
+            fluid={"blocks": [{"x": [0, 0.1], "y": [0, 0.05]}]}, resolution={"spacing": 0.005}
+        )
+
+
+def test_solid_only_case_needs_a_time_step_and_a_plate_inside_the_tank():
+    with pytest.raises(CaseError, match="solver.time_step: required"):
+        baffle_case(solver={})
+    bad = baffle_case().model_dump(mode="json")
+    bad["solids"][0]["length"] = 0.3
+    with pytest.raises(CaseError, match=r"solids\[0\] \(baffle\): the plate leaves the tank"):
+        case_from_dict(bad)
