@@ -212,3 +212,63 @@ def test_clamped_plate_under_water_column_and_self_weight():
         f"with shear {thin + shear:.4e} ({100 * (w / (thin + shear) - 1):.2f} %)"
     )
     assert abs(w / (thin + shear) - 1) < 0.02
+
+
+def test_mesh_boundary_is_a_closed_counter_clockwise_ring_with_outward_normals():
+    mesh = plate_mesh((0.15, 0.0), L, T, 50, 4)
+    b = mesh.boundary
+    assert np.array_equal(b[1:, 0], b[:-1, 1]) and b[-1, 1] == b[0, 0]  # closed chain
+    x = mesh.nodes
+    d = x[b[:, 1]] - x[b[:, 0]]
+    assert np.isclose(np.linalg.norm(d, axis=1).sum(), 2 * (L + T))
+    area = 0.5 * np.sum(x[b[:, 0], 0] * x[b[:, 1], 1] - x[b[:, 1], 0] * x[b[:, 0], 1])
+    assert np.isclose(area, L * T)  # positive: counter-clockwise
+    mid = 0.5 * (x[b[:, 0]] + x[b[:, 1]])
+    centre = np.array([0.15, L / 2])
+    n = mesh.boundary_normals()
+    assert np.all(np.einsum("ij,ij->i", n, mid - centre) > 0)
+
+
+@pytest.mark.parametrize("lumped", [False, True])
+def test_mass_matrix_carries_the_plate_mass(lumped):
+    mesh = plate_mesh((0.15, 0.0), L, T, 50, 4)
+    s = Structure(mesh, Material(E, NU, RHO), fixed_nodes=[], lumped_mass=lumped)
+    ones_x = np.tile([1.0, 0.0], len(mesh.nodes))
+    assert np.isclose(ones_x @ (s.mass_matrix() @ ones_x), RHO * L * T)
+    if lumped:
+        m = s.mass_matrix()
+        assert abs(m - s.mass_matrix().multiply(np.eye(s.n_free))).sum() == 0  # diagonal
+
+
+def test_lumped_mass_first_frequency_close_to_beam_theory():
+    mesh = plate_mesh((0.15, 0.0), L, T, 50, 4)
+    s = Structure(mesh, Material(E, NU, RHO), mesh.edge_nodes("start"), lumped_mass=True)
+    theory = 1.87510**2 / (2 * np.pi * L**2) * np.sqrt(D / (RHO * T))
+    f1 = first_frequency(s)
+    print(f"lumped: f1 = {f1:.3f} Hz vs {theory:.3f} Hz")
+    assert abs(f1 / theory - 1) < 0.02
+
+
+def test_mass_proportional_damping_gives_its_modal_damping_ratio():
+    """C = mu M damps mode 1 with ratio zeta = mu / (2 omega1): the amplitude of q1
+    decays as exp(-zeta omega1 t), on top of Wilson's own decay at the step used."""
+    mesh, s = baffle(young=1.0e8, damping=2.0)
+    f1, phi1, mass = first_mode(s)
+    w1 = 2 * np.pi * f1
+    dt = 1 / f1 / 100
+    p = 1e-4 * 3 * 1.0e8 * T**3 / (12 * (1 - NU**2)) / L**2
+    u0, _ = static_solve(s, tip_load(mesh, s, p))
+    wt = WilsonTheta(s)
+    st = wt.initial_state(np.zeros(s.n_free), u0=u0)
+    zero = np.zeros(s.n_free)
+    q = [phi1 @ mass @ st.u]
+    for _ in range(600):
+        st = wt.step(st, dt, zero, zero)
+        q.append(phi1 @ mass @ st.u)
+    q = np.array(q)
+    peaks = [np.max(np.abs(q[k * 100:(k + 1) * 100])) for k in range(1, 6)]
+    rate = -np.mean(np.diff(np.log(peaks))) * f1  # per second
+    undamped_decay, _ = wilson_sdof_spectrum(w1 * dt)
+    expected = 2.0 / 2 + (-np.log(1 - undamped_decay)) * f1  # zeta w1 = mu / 2
+    print(f"decay rate {rate:.4f} 1/s, expected {expected:.4f} 1/s")
+    assert abs(rate / expected - 1) < 0.03

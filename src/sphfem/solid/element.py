@@ -100,6 +100,7 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
 
     ke, fe, b (3 x 12) are work arrays owned by the element: no allocation here.
     """
+    d00, d01, d11, d22 = dmat[0, 0], dmat[0, 1], dmat[1, 1], dmat[2, 2]
     for p in range(12):
         fe[p] = 0.0
         for q in range(12):
@@ -126,9 +127,10 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
         e11 = h00 + 0.5 * (h00 * h00 + h10 * h10)
         e22 = h11 + 0.5 * (h01 * h01 + h11 * h11)
         g12 = h01 + h10 + h00 * h01 + h10 * h11  # 2 E12
-        s11 = dmat[0, 0] * e11 + dmat[0, 1] * e22 + dmat[0, 2] * g12
-        s22 = dmat[1, 0] * e11 + dmat[1, 1] * e22 + dmat[1, 2] * g12
-        s12 = dmat[2, 0] * e11 + dmat[2, 1] * e22 + dmat[2, 2] * g12
+        # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
+        s11 = d00 * e11 + d01 * e22
+        s22 = d01 * e11 + d11 * e22
+        s12 = d22 * g12
         w = wdet[e, g]
         for a in range(6):
             g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
@@ -140,9 +142,9 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
             b[2, 2 * a + 1] = f21 * g2 + f22 * g1
         for p in range(12):
             fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
-            db0 = w * (dmat[0, 0] * b[0, p] + dmat[0, 1] * b[1, p] + dmat[0, 2] * b[2, p])
-            db1 = w * (dmat[1, 0] * b[0, p] + dmat[1, 1] * b[1, p] + dmat[1, 2] * b[2, p])
-            db2 = w * (dmat[2, 0] * b[0, p] + dmat[2, 1] * b[1, p] + dmat[2, 2] * b[2, p])
+            db0 = w * (d00 * b[0, p] + d01 * b[1, p])
+            db1 = w * (d01 * b[0, p] + d11 * b[1, p])
+            db2 = w * d22 * b[2, p]
             for q in range(p, 12):
                 ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
         for a in range(6):
