@@ -1,5 +1,7 @@
 """Shared helpers: small cases built as data, the way a case file would be."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -28,9 +30,19 @@ def zero_crossings(t, e):
     return t[k] - e[k] * (t[k + 1] - t[k]) / (e[k + 1] - e[k])
 
 
-@pytest.fixture
-def small_case():
-    return tank_case
+def resumed_after_crash(case, folder, t_cut):
+    """Run `case` into `folder`, kill it (KeyboardInterrupt) once t > t_cut, resume it;
+    return the resumed run's series."""
+    from sphfem import Simulation
+
+    def crash(state):
+        if state.t > t_cut:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        Simulation(case).run(out=folder, progress=crash)
+    assert json.loads((folder / "status.json").read_text())["state"] == "failed"
+    return Simulation(case).run(out=folder, resume=True).series
 
 
 def sloshing_frequencies(length, depth, n, g=9.81):

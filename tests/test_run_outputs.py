@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from sphfem import Simulation, SimulationUnstable, load_case
 from sphfem.cli import app
-from tests.conftest import tank_case
+from tests.conftest import resumed_after_crash, tank_case
 
 CASE = {
     "name": "tiny",
@@ -102,14 +102,8 @@ def test_resume_from_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
     )
     full = Simulation(case).run(out=tmp_path / "full").series
 
-    def crash(state):
-        if state.t > 0.05:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        Simulation(case).run(out=tmp_path / "cut", progress=crash)
-    assert json.loads((tmp_path / "cut" / "status.json").read_text())["state"] == "failed"
-    resumed = Simulation(case).run(out=tmp_path / "cut", resume=True).series
+    resumed = resumed_after_crash(case, tmp_path / "cut", 0.05)
+    assert json.loads((tmp_path / "cut" / "status.json").read_text())["state"] == "finished"
     assert resumed.keys() == full.keys()
     for k in full:
         assert np.array_equal(resumed[k], full[k]), k

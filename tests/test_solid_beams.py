@@ -140,6 +140,24 @@ def wilson_sdof_spectrum(omega_dt, theta=1.42):
     return decay, elongation
 
 
+def free_vibration(damping, steps_per_period, steps, young=1.0e8):
+    """Release the baffle from its static tip-load shape; return (f1, dt, q1(t)) with
+    q1 = phi1^T M u the first mode's coordinate (which separates it from the others)."""
+    mesh, s = baffle(young=young, damping=damping)
+    f1, phi1, mass = first_mode(s)
+    dt = 1 / f1 / steps_per_period
+    p = 1e-4 * 3 * young * T**3 / (12 * (1 - NU**2)) / L**2
+    u0, _ = static_solve(s, tip_load(mesh, s, p))
+    wt = WilsonTheta(s)
+    st = wt.initial_state(np.zeros(s.n_free), u0=u0)
+    zero = np.zeros(s.n_free)
+    q = [phi1 @ mass @ st.u]
+    for _ in range(steps):
+        st = wt.step(st, dt, zero, zero)
+        q.append(phi1 @ mass @ st.u)
+    return f1, dt, np.array(q)
+
+
 def test_wilson_theta_free_vibration_decay_and_elongation():
     """Release the baffle from its static tip-load shape with dt = T1 / 10.
 
@@ -148,20 +166,7 @@ def test_wilson_theta_free_vibration_decay_and_elongation():
     Wilson-theta's (theta = 1.42) for omega1 dt, from the scheme's amplification
     matrix, within 5 % of each (measured: 6.41 % vs 6.41 %, 9.04 % vs 8.98 % at dt = T1/10).
     """
-    mesh, s = baffle(young=1.0e8)
-    f1, phi1, mass = first_mode(s)
-    dt = 1 / f1 / 10
-    p = 1e-4 * 3 * s.material.young * T**3 / (12 * (1 - NU**2)) / L**2
-    u0, _ = static_solve(s, tip_load(mesh, s, p))
-    wt = WilsonTheta(s)
-    st = wt.initial_state(np.zeros(s.n_free), u0=u0)
-    zero = np.zeros(s.n_free)
-    tips = [phi1 @ mass @ st.u]
-    for _ in range(120):
-        st = wt.step(st, dt, zero, zero)
-        tips.append(phi1 @ mass @ st.u)
-
-    x = np.array(tips)
+    f1, dt, x = free_vibration(damping=0.0, steps_per_period=10, steps=120)
     t = np.arange(len(x)) * dt
     sgn = np.signbit(x)
     k = np.nonzero(sgn[:-1] != sgn[1:])[0]
@@ -252,21 +257,9 @@ def test_lumped_mass_first_frequency_close_to_beam_theory():
 def test_mass_proportional_damping_gives_its_modal_damping_ratio():
     """C = mu M damps mode 1 with ratio zeta = mu / (2 omega1): the amplitude of q1
     decays as exp(-zeta omega1 t), on top of Wilson's own decay at the step used."""
-    mesh, s = baffle(young=1.0e8, damping=2.0)
-    f1, phi1, mass = first_mode(s)
+    f1, dt, q = free_vibration(damping=2.0, steps_per_period=100, steps=600)
     w1 = 2 * np.pi * f1
-    dt = 1 / f1 / 100
-    p = 1e-4 * 3 * 1.0e8 * T**3 / (12 * (1 - NU**2)) / L**2
-    u0, _ = static_solve(s, tip_load(mesh, s, p))
-    wt = WilsonTheta(s)
-    st = wt.initial_state(np.zeros(s.n_free), u0=u0)
-    zero = np.zeros(s.n_free)
-    q = [phi1 @ mass @ st.u]
-    for _ in range(600):
-        st = wt.step(st, dt, zero, zero)
-        q.append(phi1 @ mass @ st.u)
-    q = np.array(q)
-    peaks = [np.max(np.abs(q[k * 100:(k + 1) * 100])) for k in range(1, 6)]
+    peaks = [np.max(np.abs(q[k * 100 : (k + 1) * 100])) for k in range(1, 6)]
     rate = -np.mean(np.diff(np.log(peaks))) * f1  # per second
     undamped_decay, _ = wilson_sdof_spectrum(w1 * dt)
     expected = 2.0 / 2 + (-np.log(1 - undamped_decay)) * f1  # zeta w1 = mu / 2

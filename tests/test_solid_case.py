@@ -8,6 +8,7 @@ import pytest
 
 from sphfem import CaseError, Simulation
 from sphfem.case import case_from_dict
+from tests.conftest import resumed_after_crash
 
 E, NU, RHO, L, T = 1.0e7, 0.3, 7850.0, 0.08, 0.003
 D = E * T**3 / (12 * (1 - NU**2))
@@ -66,13 +67,7 @@ def test_solid_run_writes_snapshots_and_resumes_bit_for_bit(tmp_path):
     )
     full = Simulation(case).run(out=tmp_path / "full").series
 
-    def crash(state):
-        if state.t > 0.5:
-            raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        Simulation(case).run(out=tmp_path / "cut", progress=crash)
-    resumed = Simulation(case).run(out=tmp_path / "cut", resume=True).series
+    resumed = resumed_after_crash(case, tmp_path / "cut", 0.5)
     for k in full:
         assert np.array_equal(full[k], resumed[k]), k
     pvd = (tmp_path / "full" / "snapshots" / "solid_baffle.pvd").read_text()

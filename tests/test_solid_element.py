@@ -103,11 +103,7 @@ def test_tangent_equals_finite_difference_of_internal_force(seed, angle, strain)
     def equilibrated_force(u_free):
         """f_int with the modes at their internal equilibrium (the condensed problem)."""
         modes = s.new_modes()
-        for _ in range(30):
-            s.tangent_and_force(s.asm.expand(u_free), modes)
-            s.update_modes(np.zeros(s.asm.n_dof), modes)
-            if np.abs(s.recover_f).max() < 1e-15:
-                break
+        s.equilibrate_modes(s.asm.expand(u_free), modes)
         k, f = s.tangent_and_force(s.asm.expand(u_free), modes)
         return s.asm.matrix(k).toarray(), f.copy()
 

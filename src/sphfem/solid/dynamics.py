@@ -46,12 +46,8 @@ class WilsonTheta:
         u = np.zeros(n) if u0 is None else np.asarray(u0, float).copy()
         v = np.zeros(n) if v0 is None else np.asarray(v0, float).copy()
         modes = s.new_modes()
-        if u0 is not None:  # relax the modes to the given displacement
-            for _ in range(20):
-                s.tangent_and_force(s.asm.expand(u), modes)
-                s.update_modes(np.zeros(s.asm.n_dof), modes)
-                if np.abs(s.recover_f).max() < 1e-14:
-                    break
+        if u0 is not None:
+            s.equilibrate_modes(s.asm.expand(u), modes)
         _, f_int = s.tangent_and_force(s.asm.expand(u), modes)
         rhs = load0 - f_int - s.damping * (self.mass @ v)
         a = splu(self.mass.tocsc()).solve(rhs)

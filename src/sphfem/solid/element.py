@@ -94,6 +94,39 @@ def reference_gradients(nodes, elements):
     return grads, wdet, nval
 
 
+@njit(cache=True, inline="always")
+def _displacement_gradient(e, g, elements, disp, alpha, grads):
+    """H = du/dX at Gauss point g of element e: 4 nodes plus the 2 incompatible modes."""
+    h00 = 0.0
+    h01 = 0.0
+    h10 = 0.0
+    h11 = 0.0
+    for a in range(6):
+        if a < 4:
+            ux = disp[2 * elements[e, a]]
+            uy = disp[2 * elements[e, a] + 1]
+        else:
+            ux = alpha[e, 2 * (a - 4)]
+            uy = alpha[e, 2 * (a - 4) + 1]
+        g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+        h00 += ux * g1
+        h01 += ux * g2
+        h10 += uy * g1
+        h11 += uy * g2
+    return h00, h01, h10, h11
+
+
+@njit(cache=True, inline="always")
+def _green_strain(h00, h01, h10, h11):
+    """(E11, E22, 2 E12) = (H + H^T + H^T H) / 2, not (F^T F - I) / 2, which cancels
+    digits at small strain."""
+    return (
+        h00 + 0.5 * (h00 * h00 + h10 * h10),
+        h11 + 0.5 * (h01 * h01 + h11 * h11),
+        h01 + h10 + h00 * h01 + h10 * h11,
+    )
+
+
 @njit(cache=True, inline="always", fastmath=True)
 def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
     """12 x 12 tangent and 12 internal force of element e (dofs: 4 nodes, then 2 modes).
@@ -106,27 +139,9 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
         for q in range(12):
             ke[p, q] = 0.0
     for g in range(4):
-        h00 = 0.0
-        h01 = 0.0
-        h10 = 0.0
-        h11 = 0.0
-        for a in range(6):
-            if a < 4:
-                ux = disp[2 * elements[e, a]]
-                uy = disp[2 * elements[e, a] + 1]
-            else:
-                ux = alpha[e, 2 * (a - 4)]
-                uy = alpha[e, 2 * (a - 4) + 1]
-            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
-            h00 += ux * g1
-            h01 += ux * g2
-            h10 += uy * g1
-            h11 += uy * g2
+        h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
         f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
-        # E = (H + H^T + H^T H) / 2, not (F^T F - I) / 2, which cancels digits at small strain
-        e11 = h00 + 0.5 * (h00 * h00 + h10 * h10)
-        e22 = h11 + 0.5 * (h01 * h01 + h11 * h11)
-        g12 = h01 + h10 + h00 * h01 + h10 * h11  # 2 E12
+        e11, e22, g12 = _green_strain(h00, h01, h10, h11)
         # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
         s11 = d00 * e11 + d01 * e22
         s22 = d01 * e11 + d11 * e22
@@ -267,23 +282,8 @@ def strain_energy(elements, disp, alpha, grads, wdet, dmat):
     total = 0.0
     for e in range(elements.shape[0]):
         for g in range(4):
-            h00 = h01 = h10 = h11 = 0.0
-            for a in range(6):
-                if a < 4:
-                    ux = disp[2 * elements[e, a]]
-                    uy = disp[2 * elements[e, a] + 1]
-                else:
-                    ux = alpha[e, 2 * (a - 4)]
-                    uy = alpha[e, 2 * (a - 4) + 1]
-                h00 += ux * grads[e, g, a, 0]
-                h01 += ux * grads[e, g, a, 1]
-                h10 += uy * grads[e, g, a, 0]
-                h11 += uy * grads[e, g, a, 1]
-            ev = (
-                h00 + 0.5 * (h00 * h00 + h10 * h10),
-                h11 + 0.5 * (h01 * h01 + h11 * h11),
-                h01 + h10 + h00 * h01 + h10 * h11,
-            )
+            h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
+            ev = _green_strain(h00, h01, h10, h11)
             w = 0.0
             for i in range(3):
                 for j in range(3):

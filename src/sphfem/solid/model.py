@@ -78,6 +78,16 @@ class Structure:
         self.asm.vector(self.fc, self.f_int)
         return self.k_band, self.f_int
 
+    def equilibrate_modes(self, u_full, modes, max_iter=30, tol=1e-15):
+        """Newton on the element modes alone (u fixed) until their own residual vanishes,
+        in place: the state the condensed problem assumes."""
+        zero = np.zeros(self.asm.n_dof)
+        for _ in range(max_iter):
+            self._elements(u_full, modes)
+            update_modes(self.mesh.elements, zero, modes, self.recover_k, self.recover_f)
+            if np.abs(self.recover_f).max() < tol:
+                break
+
     def update_modes(self, du_full, modes):
         """Recover the modes after a displacement increment du (linearised at the last
         `tangent_and_force` state)."""
