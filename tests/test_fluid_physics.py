@@ -17,9 +17,13 @@ DATA = Path(__file__).parent / "data"
 RHO, G = 1000.0, 9.81
 
 
-def test_hydrostatic_tank_settles_to_rho_g_h():
+@pytest.mark.parametrize("delta_sph", [0.0, 0.1])
+def test_hydrostatic_tank_settles_to_rho_g_h(delta_sph):
+    """With and without delta-SPH: its density diffusion acts on rho - rho_hydrostatic,
+    so it must leave the hydrostatic state alone."""
     case = tank_case(
         end_time=1.0,
+        scheme={"delta_sph": delta_sph},
         probes={"pressure": {"bottom": [0.15, 0.0], "corner": [0.0, 0.0], "mid": [0.15, 0.05]}},
     )
     s = Simulation(case).run().series
@@ -39,8 +43,14 @@ def test_hydrostatic_tank_settles_to_rho_g_h():
     assert s["kinetic"].max() < 1e-6 * s["potential"][0]
     assert s["kinetic"][late].mean() < 0.7 * s["kinetic"][early].mean()
 
-    # unforced: the mechanical energy only decreases (dissipation >= 0, to round-off)
-    assert s["dissipated"].min() > -1e-6 * abs(s["potential"][0])
+    if delta_sph == 0.0:
+        # unforced: artificial viscosity only dissipates (dissipation >= 0, to round-off)
+        assert s["dissipated"].min() > -1e-6 * abs(s["potential"][0])
+    else:
+        # density diffusion is not a dissipation: it moves density, and with it energy.
+        # Measured: the total grows by 2.6e-4 of the potential energy in 1 s.
+        assert abs(s["dissipated"]).max() < 1e-3 * abs(s["potential"][0])
+
 
 
 @pytest.mark.parametrize("dataset", ["a2.25in", "a1.125in"])

@@ -265,3 +265,30 @@ def test_mass_proportional_damping_gives_its_modal_damping_ratio():
     expected = 2.0 / 2 + (-np.log(1 - undamped_decay)) * f1  # zeta w1 = mu / 2
     print(f"decay rate {rate:.4f} 1/s, expected {expected:.4f} 1/s")
     assert abs(rate / expected - 1) < 0.03
+
+
+@pytest.mark.parametrize("iterations", [0, 3])
+def test_damped_dynamics_settles_on_the_elastica(iterations):
+    """P L^2/EI = 2 ramped in over 5 T1 on a critically damped baffle (mu = 2 omega1),
+    dt = T1/50, with and without Newton iterations at t + theta dt: the tip comes to
+    rest on the elastica within 1 % (measured -0.08 % and -0.14 % in v/L, u/L).
+
+    (The same load applied as a step at dt = T1/20 diverges without iterations and
+    folds the baffle with them: Wilson-theta overshoots in its first steps, and the
+    overshoot is large enough to leave the range where one linearised step holds.)
+    """
+    mesh, s = baffle(young=1.0e8)
+    f1 = first_frequency(s)
+    _, s = baffle(young=1.0e8, damping=2 * 2 * np.pi * f1)
+    v_ref, u_ref = elastica_table()[2.0]
+    load = tip_load(mesh, s, 2.0 * 1.0e8 * T**3 / (12 * (1 - NU**2)) / L**2)
+    wt = WilsonTheta(s, iterations=iterations)
+    st = wt.initial_state(np.zeros(s.n_free))
+    dt = 1 / f1 / 50
+    ramp = lambda t: min(t * f1 / 5, 1.0)  # noqa: E731
+    for _ in range(500):
+        st = wt.step(st, dt, load * ramp(st.t), load * ramp(st.t + dt))
+    ux, uy = tip_displacement(mesh, s, st.u)
+    print(f"settled: v/L {ux / L:.5f} ({v_ref}), u/L {-uy / L:.5f} ({u_ref})")
+    assert abs(ux / L / v_ref - 1) < 0.01
+    assert abs(-uy / L / u_ref - 1) < 0.01
