@@ -52,7 +52,6 @@ def test_hydrostatic_tank_settles_to_rho_g_h(delta_sph):
         assert abs(s["dissipated"]).max() < 1e-3 * abs(s["potential"][0])
 
 
-
 @pytest.mark.parametrize("dataset", ["a2.25in", "a1.125in"])
 def test_dam_break_front_against_martin_moyce(dataset):
     """Collapse of a column a x 2a (a = 2.25 in), 20 particles across a.

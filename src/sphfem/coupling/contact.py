@@ -1,0 +1,139 @@
+"""Detection of invading particles against a solid's boundary (METHOD.md section 4).
+
+The boundary is a closed counter-clockwise chain of segments (F, S) of the
+solid's current nodes. Segments are binned into square cells of side
+`radius`; a particle only looks at the segments of the 3 x 3 cells around it,
+so the search costs O(particles near the solid), not particles x segments.
+
+A particle is inside when it lies on the inner side of its nearest boundary
+feature: the nearest point c on the nearest segment, and the sign of
+(p - c) . n with n the segment's outward normal, or, where c is a shared
+vertex, the mean of the two normals there (the pseudo-normal, which makes the
+sign right at corners). Invaders deeper than `radius` below the surface are
+not seen: the caller chooses radius above the largest step displacement.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def bin_segments(x, seg, x0, y0, cell, nx, ny):
+    """Cell list of segments: (seg_index, cell_start) over nx * ny cells; a segment is
+    listed in every cell its bounding box touches."""
+    n_seg = seg.shape[0]
+    counts = np.zeros(nx * ny + 1, dtype=np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(nx * ny):
+                counts[c + 1] += counts[c]
+            fill = counts[:-1].copy()
+            out = np.empty(counts[-1], dtype=np.int64)
+        for k in range(n_seg):
+            a, b = seg[k, 0], seg[k, 1]
+            i0 = int((min(x[a, 0], x[b, 0]) - x0) / cell)
+            i1 = int((max(x[a, 0], x[b, 0]) - x0) / cell)
+            j0 = int((min(x[a, 1], x[b, 1]) - y0) / cell)
+            j1 = int((max(x[a, 1], x[b, 1]) - y0) / cell)
+            for j in range(max(j0, 0), min(j1, ny - 1) + 1):
+                for i in range(max(i0, 0), min(i1, nx - 1) + 1):
+                    c = j * nx + i
+                    if pass_ == 0:
+                        counts[c + 1] += 1
+                    else:
+                        out[fill[c]] = k
+                        fill[c] += 1
+    return out, counts
+
+
+@njit(cache=True)
+def find_invaders(pos, x, seg, radius):
+    """Particles of `pos` inside the polygon (x[seg]).
+
+    Returns (particle, segment, eta, normal (k, 2), invasion (k, 2)): invasion O is the
+    vector from the particle to the nearest surface point, eta in [0, 1] the position of
+    that point along segment (F, S), normal the segment's outward unit normal.
+    """
+    n_seg = seg.shape[0]
+    # segment normals and vertex pseudo-normals (each node is the S of one segment and
+    # the F of the next in a closed chain)
+    nrm = np.empty((n_seg, 2))
+    for k in range(n_seg):
+        dx = x[seg[k, 1], 0] - x[seg[k, 0], 0]
+        dy = x[seg[k, 1], 1] - x[seg[k, 0], 1]
+        length = math.hypot(dx, dy)
+        nrm[k, 0] = dy / length
+        nrm[k, 1] = -dx / length
+    prev = np.empty(n_seg, dtype=np.int64)  # segment ending where segment k starts
+    for k in range(n_seg):
+        for m in range(n_seg):
+            if seg[m, 1] == seg[k, 0]:
+                prev[k] = m
+    xmin, xmax = x[:, 0].min() - radius, x[:, 0].max() + radius
+    ymin, ymax = x[:, 1].min() - radius, x[:, 1].max() + radius
+    nx = max(1, int((xmax - xmin) / radius) + 1)
+    ny = max(1, int((ymax - ymin) / radius) + 1)
+    seg_list, start = bin_segments(x, seg, xmin, ymin, radius, nx, ny)
+    out_p, out_s, out_eta = [], [], []
+    out_n, out_o = [], []
+    for i in range(pos.shape[0]):
+        px, py = pos[i, 0], pos[i, 1]
+        if px < xmin or px > xmax or py < ymin or py > ymax:
+            continue
+        ci = int((px - xmin) / radius)
+        cj = int((py - ymin) / radius)
+        best = -1
+        best_d2 = radius * radius
+        best_eta = 0.0
+        for j in range(max(cj - 1, 0), min(cj + 1, ny - 1) + 1):
+            for ii in range(max(ci - 1, 0), min(ci + 1, nx - 1) + 1):
+                c = j * nx + ii
+                for q in range(start[c], start[c + 1]):
+                    k = seg_list[q]
+                    ax, ay = x[seg[k, 0], 0], x[seg[k, 0], 1]
+                    bx, by = x[seg[k, 1], 0], x[seg[k, 1], 1]
+                    ex, ey = bx - ax, by - ay
+                    t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+                    t = min(max(t, 0.0), 1.0)
+                    d2 = (ax + t * ex - px) ** 2 + (ay + t * ey - py) ** 2
+                    if d2 < best_d2 or (d2 == best_d2 and best >= 0 and k < best):
+                        best, best_d2, best_eta = k, d2, t
+        if best < 0:
+            continue
+        k = best
+        ax, ay = x[seg[k, 0], 0], x[seg[k, 0], 1]
+        bx, by = x[seg[k, 1], 0], x[seg[k, 1], 1]
+        cx = ax + best_eta * (bx - ax)
+        cy = ay + best_eta * (by - ay)
+        nx_, ny_ = nrm[k, 0], nrm[k, 1]
+        sx, sy = nx_, ny_
+        if best_eta == 0.0:  # the vertex F, shared with the previous segment
+            sx, sy = nx_ + nrm[prev[k], 0], ny_ + nrm[prev[k], 1]
+        elif best_eta == 1.0:  # the vertex S, shared with the next segment
+            nxt = -1
+            for m in range(n_seg):
+                if prev[m] == k:
+                    nxt = m
+            sx, sy = nx_ + nrm[nxt, 0], ny_ + nrm[nxt, 1]
+        if (px - cx) * sx + (py - cy) * sy >= 0.0:
+            continue  # outside (or on the surface)
+        out_p.append(i)
+        out_s.append(k)
+        out_eta.append(best_eta)
+        out_n.append((nx_, ny_))
+        out_o.append((cx - px, cy - py))
+    k = len(out_p)
+    normal = np.empty((k, 2))
+    invasion = np.empty((k, 2))
+    for q in range(k):
+        normal[q, 0], normal[q, 1] = out_n[q]
+        invasion[q, 0], invasion[q, 1] = out_o[q]
+    return (
+        np.array(out_p, dtype=np.int64),
+        np.array(out_s, dtype=np.int64),
+        np.array(out_eta),
+        normal,
+        invasion,
+    )

@@ -1,0 +1,136 @@
+"""Invader detection against a solid boundary (METHOD.md section 4)."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sphfem.coupling.contact import find_invaders
+from sphfem.solid.mesh import plate_mesh
+
+
+def baffle_boundary(angle=0.0, n_along=50, n_through=4):
+    direction = (np.sin(-angle), np.cos(angle))
+    mesh = plate_mesh((0.15, 0.0), 0.08, 0.003, n_along, n_through, direction)
+    return mesh
+
+
+@given(seed=st.integers(0, 2**31 - 1), angle=st.floats(-1.0, 1.0))
+@settings(max_examples=30, deadline=None)
+def test_invaders_are_exactly_the_points_inside_the_plate(seed, angle):
+    """Random points near a (rotated) baffle: inside iff its plate coordinates lie within
+    the rectangle; invasion O reaches the surface; eta and the normal describe it."""
+    mesh = baffle_boundary(angle)
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(0.001, 0.079, 400)
+    r = rng.uniform(-0.0014, 0.0014, 400) * np.where(rng.random(400) < 0.5, 1, 3)
+    pts = np.array([0.15, 0.0]) + s[:, None] * mesh.axis + r[:, None] * mesh.normal
+    inside = np.abs(r) < 0.0015
+    part, seg, eta, normal, inv = find_invaders(pts, mesh.nodes, mesh.boundary, 0.002)
+    assert set(part.tolist()) == set(np.nonzero(inside)[0].tolist())
+    # O brings the particle onto the segment, at parameter eta, against the outward normal
+    surface = pts[part] + inv
+    a, b = mesh.nodes[mesh.boundary[seg, 0]], mesh.nodes[mesh.boundary[seg, 1]]
+    assert np.allclose(surface, a + eta[:, None] * (b - a), atol=1e-12)
+    assert np.all(np.einsum("ij,ij->i", inv, normal) > 0)  # O points outward
+    # depth |O| is the distance to the nearest face (faces along the plate here)
+    depth = np.minimum(0.0015 - np.abs(r[part]), np.minimum(s[part], 0.08 - s[part]))
+    assert np.allclose(np.linalg.norm(inv, axis=1), depth, atol=1e-12)
+
+
+def test_no_invaders_far_from_the_solid_and_none_on_its_surface():
+    mesh = baffle_boundary()
+    far = np.array([[0.05, 0.05], [0.25, 0.01], [0.15, 0.2]])
+    on_surface = mesh.nodes[mesh.boundary[:, 0]]
+    part, *_ = find_invaders(np.vstack([far, on_surface]), mesh.nodes, mesh.boundary, 0.002)
+    assert len(part) == 0
+
+
+def _baffle_factor(young, dt):
+    from sphfem.solid.assembly import BandedCholesky
+    from sphfem.solid.model import Material, Structure
+
+    mesh = baffle_boundary()
+    s = Structure(mesh, Material(young, 0.3, 7850.0), mesh.edge_nodes("start"))
+    k_band, _ = s.tangent_band_and_force(np.zeros(s.asm.n_dof), s.new_modes())
+    tau = 1.42 * dt
+    return mesh, s, BandedCholesky(k_band + 6.0 / tau**2 * s.mass_band)
+
+
+def test_contact_solve_puts_invaders_on_the_surface_and_conserves_momentum():
+    """Three particles pushed into the baffle's side: after the solve each lies on the
+    moved surface (the constraint), and the contact forces on particles and nodes
+    sum to zero (momentum)."""
+    from sphfem.coupling.solve import contact_solve
+
+    dt = 1e-4
+    mesh, s, factor = _baffle_factor(1.0e7, dt)
+    side = np.array([0.15 + 0.0015 - 2e-5, 0.0])  # 20 um inside the +x face
+    pts = side + np.array([[0, 0.03], [0, 0.05], [0, 0.07]])
+    part, seg, eta, normal, inv = find_invaders(pts, mesh.nodes, mesh.boundary, 0.002)
+    assert len(part) == 3 and np.allclose(normal, [1.0, 0.0])
+    mass = np.full(3, 1000.0 * 0.0015**2)
+    res = contact_solve(
+        factor, np.zeros(s.n_free), s.asm.free_index, mesh.boundary[seg], eta, normal, inv, mass, dt
+    )
+    assert np.all(res.active) and np.all(res.kappa < 0)
+    u = s.asm.expand(res.du_structure).reshape(-1, 2)
+    f_nodes, s_nodes = mesh.boundary[seg, 0], mesh.boundary[seg, 1]
+    surface_move = (1 - eta)[:, None] * u[f_nodes] + eta[:, None] * u[s_nodes]
+    gap = np.einsum("ij,ij->i", normal, res.du_particles - inv - surface_move)
+    assert np.abs(gap).max() < 1e-12 * np.abs(inv).max() + 1e-18
+    # forces: on particles d_p du_p; on the structure K^ dU (its right-hand side was 0)
+    d_p = 2 * mass / dt**2
+    f_particles = (d_p[:, None] * res.du_particles).sum(axis=0)
+    k_du = s.asm.expand(factor_matvec(s, dt, res.du_structure)).reshape(-1, 2)
+    f_structure = k_du[np.setdiff1d(np.arange(len(mesh.nodes)), mesh.edge_nodes("start"))].sum(0)
+    assert np.allclose(f_particles + f_structure, 0.0, atol=1e-9 * np.abs(f_particles).max())
+    assert f_particles[0] > 0 and f_structure[0] < 0  # the baffle is pushed to -x
+
+
+def factor_matvec(s, dt, du):
+    """K^ du with K^ = K_T(0) + 6/tau^2 M, in free dofs (for the momentum check)."""
+    k_data, _ = s.tangent_and_force(np.zeros(s.asm.n_dof), s.new_modes())
+    tau = 1.42 * dt
+    return (s.asm.matrix(k_data) + 6.0 / tau**2 * s.mass_matrix()) @ du
+
+
+def test_a_rigid_solid_moves_the_particle_back_by_its_invasion():
+    """E = 1e14 Pa: the structure hardly moves; the particle is pushed out by O."""
+    from sphfem.coupling.solve import contact_solve
+
+    dt = 1e-4
+    mesh, s, factor = _baffle_factor(1.0e14, dt)
+    pts = np.array([[0.15 - 0.0015 + 3e-5, 0.04]])
+    part, seg, eta, normal, inv = find_invaders(pts, mesh.nodes, mesh.boundary, 0.002)
+    res = contact_solve(
+        factor,
+        np.zeros(s.n_free),
+        s.asm.free_index,
+        mesh.boundary[seg],
+        eta,
+        normal,
+        inv,
+        np.array([2.25e-3]),
+        dt,
+    )
+    # the baffle still bends by P a^3 / 3D ~ 1e-9 m under the contact force: 1e-4 of O
+    assert np.allclose(res.du_particles, inv, rtol=1e-3)
+    assert np.abs(res.du_structure).max() < 1e-3 * np.abs(inv).max()
+
+
+def test_a_pulling_constraint_is_released():
+    """A particle inside, but the structure's own motion (its right-hand side) carries the
+    surface away faster than the invasion: the contact would pull, so it is released."""
+    from sphfem.coupling.solve import contact_solve
+
+    dt = 1e-4
+    mesh, s, factor = _baffle_factor(1.0e7, dt)
+    pts = np.array([[0.15 + 0.0015 - 1e-6, 0.07]])
+    part, seg, eta, normal, inv = find_invaders(pts, mesh.nodes, mesh.boundary, 0.002)
+    # a load pulling the baffle towards -x, away from the particle, strongly
+    rhs = s.body_force(-1e4, 0.0) * (6.0 / (1.42 * dt) ** 2) * 1e-6
+    res = contact_solve(
+        factor, rhs, s.asm.free_index, mesh.boundary[seg], eta, normal, inv, np.array([2.25e-3]), dt
+    )
+    assert not res.active[0] and res.kappa[0] == 0.0
+    assert np.allclose(res.du_particles, 0.0)
