@@ -12,7 +12,9 @@ momentum     dv_i/dt  = -sum_j m_j (P_i/rho_i^2 + P_j/rho_j^2 + Pi_ij) grad_i W_
              mu = h v_ij.r_ij / (r_ij^2 + eta2 h^2)
 XSPH         dr_i/dt  = v_i + eps sum_j m_j/rhobar (v_j - v_i) W_ij
 
-Body forces (gravity, frame forces) are added by the caller.
+A pair whose line of sight crosses a blocking segment (a thin solid, see
+`sphfem.fluid.blockers`) is skipped in all sums. Body forces (gravity, frame
+forces) are added by the caller.
 """
 
 import math
@@ -20,8 +22,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from sphfem.fluid.blockers import segments_cross
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
-from sphfem.fluid.neighbours import stencil
+from sphfem.fluid.neighbours import cell_of, stencil
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -48,6 +51,9 @@ def pair_rates(
     eta2,
     eps_xsph,
     delta_coef,
+    blk_seg,
+    blk_list,
+    blk_start,
     acc,
     drho,
     xsph,
@@ -79,6 +85,9 @@ def pair_rates(
         sx = 0.0
         sy = 0.0
         jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+        # blocking segments that could cut a pair of this particle (usually none)
+        hx, hy = cell_of(xi, yi, x0, y0, cell_size, nx, ny)
+        b0, b1 = blk_start[hy * nx + hx], blk_start[hy * nx + hx + 1]
         for jy in range(jy0, jy1 + 1):
             # the cells of a stencil row are contiguous in cell order
             for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
@@ -89,6 +98,24 @@ def pair_rates(
                 r2 = dx * dx + dy * dy
                 if r2 >= r2max or r2 == 0.0:
                     continue
+                if b1 > b0:
+                    blocked = False
+                    for q in range(b0, b1):
+                        sg = blk_list[q]
+                        if segments_cross(
+                            xi,
+                            yi,
+                            pos[m, 0],
+                            pos[m, 1],
+                            blk_seg[sg, 0],
+                            blk_seg[sg, 1],
+                            blk_seg[sg, 2],
+                            blk_seg[sg, 3],
+                        ):
+                            blocked = True
+                            break
+                    if blocked:
+                        continue
                 r = math.sqrt(r2)
                 f = kernel_dwdr(r, h) / r  # grad_i W = f * r_ij
                 du = ui - vel[m, 0]
@@ -108,7 +135,6 @@ def pair_rates(
                 ay += coef * dy
                 wij = kernel_w(r, h)
                 sfac = mj * inv_rhobar * wij
-
                 sx -= sfac * du
                 sy -= sfac * dw
                 if delta_coef > 0.0:

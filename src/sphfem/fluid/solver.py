@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from sphfem.fluid.blockers import bin_blockers, no_blockers
 from sphfem.fluid.eos import GAMMA
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
@@ -114,6 +115,7 @@ class FluidScheme:
         self.grid = CellGrid.covering(
             -reach, -reach, params.tank_length + reach, params.tank_height + reach, reach
         )
+        self._no_blockers = no_blockers(self.grid.nx * self.grid.ny)
 
     def field(self, pos, vel, rho, mass, body=(0.0, 0.0)) -> ParticleField:
         """Add the mirror ghosts and sort everything into cells.
@@ -160,10 +162,18 @@ class FluidScheme:
         g = self.grid
         return sort_into_cells(pos, g.x0, g.y0, g.cell_size, g.nx, g.ny)[0]
 
-    def rates(self, f: ParticleField):
-        """(acc, drho/dt, XSPH velocity correction) of the fluid particles, body forces excluded."""
+    def rates(self, f: ParticleField, blockers=None):
+        """(acc, drho/dt, XSPH velocity correction) of the fluid particles, body forces
+        excluded. `blockers`: (n, 4) segments (ax, ay, bx, by) no pair may see across."""
         p, g = self.p, self.grid
         acc, drho, xsph = allocate_rates(f.n_fluid)
+        if blockers is None or len(blockers) == 0:
+            blk_seg, blk_list, blk_start = self._no_blockers
+        else:
+            blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
+            blk_list, blk_start = bin_blockers(
+                blk_seg, g.x0, g.y0, g.cell_size, g.nx, g.ny, g.reach
+            )
         pair_rates(
             f.pos,
             f.vel,
@@ -187,11 +197,32 @@ class FluidScheme:
             p.eta2,
             p.xsph,
             p.delta_sph * p.h * p.c0,
+            blk_seg,
+            blk_list,
+            blk_start,
             acc,
             drho,
             xsph,
         )
         return acc, drho, xsph
+
+    def _with_mirror_images(self, seg):
+        """Blocking segments and their images across the tank walls: a ghost particle is
+        a mirror image, so it must be blocked by the mirror image of the solid (a baffle
+        standing on the floor continues below it)."""
+        p = self.p
+        xs = (None, 0.0, p.tank_length)  # None: not reflected in x
+        ys = (None, 0.0) + ((p.tank_height,) if p.lid else ())
+        images = []
+        for px in xs:  # corner ghosts are reflected twice: so are these images
+            for py in ys:
+                img = seg.copy()
+                if px is not None:
+                    img[:, [0, 2]] = 2 * px - seg[:, [0, 2]]
+                if py is not None:
+                    img[:, [1, 3]] = 2 * py - seg[:, [1, 3]]
+                images.append(img)
+        return np.ascontiguousarray(np.concatenate(images))
 
     def pressure(self, f: ParticleField, points):
         g = self.grid
