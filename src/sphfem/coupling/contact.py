@@ -18,34 +18,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def bin_segments(x, seg, x0, y0, cell, nx, ny):
-    """Cell list of segments: (seg_index, cell_start) over nx * ny cells; a segment is
-    listed in every cell its bounding box touches."""
-    n_seg = seg.shape[0]
-    counts = np.zeros(nx * ny + 1, dtype=np.int64)
-    for pass_ in range(2):
-        if pass_ == 1:
-            for c in range(nx * ny):
-                counts[c + 1] += counts[c]
-            fill = counts[:-1].copy()
-            out = np.empty(counts[-1], dtype=np.int64)
-        for k in range(n_seg):
-            a, b = seg[k, 0], seg[k, 1]
-            i0 = int((min(x[a, 0], x[b, 0]) - x0) / cell)
-            i1 = int((max(x[a, 0], x[b, 0]) - x0) / cell)
-            j0 = int((min(x[a, 1], x[b, 1]) - y0) / cell)
-            j1 = int((max(x[a, 1], x[b, 1]) - y0) / cell)
-            for j in range(max(j0, 0), min(j1, ny - 1) + 1):
-                for i in range(max(i0, 0), min(i1, nx - 1) + 1):
-                    c = j * nx + i
-                    if pass_ == 0:
-                        counts[c + 1] += 1
-                    else:
-                        out[fill[c]] = k
-                        fill[c] += 1
-    return out, counts
+from sphfem.geometry import bin_segments
 
 
 @njit(cache=True)
@@ -75,7 +48,11 @@ def find_invaders(pos, x, seg, radius):
     ymin, ymax = x[:, 1].min() - radius, x[:, 1].max() + radius
     nx = max(1, int((xmax - xmin) / radius) + 1)
     ny = max(1, int((ymax - ymin) / radius) + 1)
-    seg_list, start = bin_segments(x, seg, xmin, ymin, radius, nx, ny)
+    seg_xy = np.empty((n_seg, 4))
+    for k in range(n_seg):
+        seg_xy[k, 0], seg_xy[k, 1] = x[seg[k, 0], 0], x[seg[k, 0], 1]
+        seg_xy[k, 2], seg_xy[k, 3] = x[seg[k, 1], 0], x[seg[k, 1], 1]
+    seg_list, start = bin_segments(seg_xy, xmin, ymin, radius, nx, ny, 0)
     out_p, out_s, out_eta = [], [], []
     out_n, out_o = [], []
     for i in range(pos.shape[0]):

@@ -13,6 +13,8 @@ pair (i, j) with i in c can only be cut by a segment of c's list.
 import numpy as np
 from numba import njit
 
+from sphfem.geometry import bin_segments
+
 
 @njit(cache=True)
 def segments_cross(p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y):
@@ -24,33 +26,9 @@ def segments_cross(p1x, p1y, p2x, p2y, q1x, q1y, q2x, q2y):
     return d1 * d2 <= 0.0 and d3 * d4 <= 0.0 and not (d1 == 0.0 and d2 == 0.0)
 
 
-@njit(cache=True)
 def bin_blockers(seg, x0, y0, cell_size, nx, ny, reach):
-    """(segment list, start) per cell; seg is (n, 4) rows (ax, ay, bx, by)."""
-    ncell = nx * ny
-    counts = np.zeros(ncell + 1, dtype=np.int64)
-    out = np.empty(0, dtype=np.int64)
-    fill = np.zeros(ncell, dtype=np.int64)
-    for pass_ in range(2):
-        if pass_ == 1:
-            for c in range(ncell):
-                counts[c + 1] += counts[c]
-            fill = counts[:-1].copy()
-            out = np.empty(counts[-1], dtype=np.int64)
-        for k in range(seg.shape[0]):
-            i0 = int((min(seg[k, 0], seg[k, 2]) - x0) / cell_size) - reach
-            i1 = int((max(seg[k, 0], seg[k, 2]) - x0) / cell_size) + reach
-            j0 = int((min(seg[k, 1], seg[k, 3]) - y0) / cell_size) - reach
-            j1 = int((max(seg[k, 1], seg[k, 3]) - y0) / cell_size) + reach
-            for j in range(max(j0, 0), min(j1, ny - 1) + 1):
-                for i in range(max(i0, 0), min(i1, nx - 1) + 1):
-                    c = j * nx + i
-                    if pass_ == 0:
-                        counts[c + 1] += 1
-                    else:
-                        out[fill[c]] = k
-                        fill[c] += 1
-    return out, counts
+    """Segments per cell of the neighbour grid (see the module docstring)."""
+    return bin_segments(seg, x0, y0, cell_size, nx, ny, reach)
 
 
 def no_blockers(n_cells):

@@ -1,0 +1,35 @@
+"""Plane geometry shared by the fluid and the coupling: segments binned into cells."""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def bin_segments(seg, x0, y0, cell_size, nx, ny, reach):
+    """Cell list of segments: (segment list, start) over nx * ny cells of side cell_size
+    from (x0, y0); seg is (n, 4) rows (ax, ay, bx, by). A segment is listed in every
+    cell within `reach` cells of its bounding box."""
+    ncell = nx * ny
+    counts = np.zeros(ncell + 1, dtype=np.int64)
+    out = np.empty(0, dtype=np.int64)
+    fill = np.zeros(ncell, dtype=np.int64)
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(ncell):
+                counts[c + 1] += counts[c]
+            fill = counts[:-1].copy()
+            out = np.empty(counts[-1], dtype=np.int64)
+        for k in range(seg.shape[0]):
+            i0 = int((min(seg[k, 0], seg[k, 2]) - x0) / cell_size) - reach
+            i1 = int((max(seg[k, 0], seg[k, 2]) - x0) / cell_size) + reach
+            j0 = int((min(seg[k, 1], seg[k, 3]) - y0) / cell_size) - reach
+            j1 = int((max(seg[k, 1], seg[k, 3]) - y0) / cell_size) + reach
+            for j in range(max(j0, 0), min(j1, ny - 1) + 1):
+                for i in range(max(i0, 0), min(i1, nx - 1) + 1):
+                    c = j * nx + i
+                    if pass_ == 0:
+                        counts[c + 1] += 1
+                    else:
+                        out[fill[c]] = k
+                        fill[c] += 1
+    return out, counts
