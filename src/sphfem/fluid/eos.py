@@ -1,7 +1,6 @@
 """Tait equation of state (METHOD.md section 2): P = B [(rho/rho0)^7 - 1], B = rho0 c0^2 / 7."""
 
 import numpy as np
-from numba import njit, prange
 
 GAMMA = 7.0
 
@@ -11,23 +10,8 @@ def tait_b(rho0, c0):
     return rho0 * c0 * c0 / GAMMA
 
 
-@njit(cache=True, parallel=True)
-def pressure_and_sound(rho, rho0, c0):
-    """Pressure and local sound speed c = c0 (rho/rho0)^3 (c^2 = dP/drho)."""
-    n = rho.size
-    p = np.empty(n)
-    c = np.empty(n)
-    b = rho0 * c0 * c0 / GAMMA
-    for i in prange(n):
-        s = rho[i] / rho0
-        s3 = s * s * s
-        p[i] = b * (s3 * s3 * s - 1.0)
-        c[i] = c0 * s3
-    return p, c
-
-
 def tait_pressure(rho, rho0, c0):
-    """P(rho) for arrays."""
+    """P(rho) = B [(rho/rho0)^7 - 1]."""
     return tait_b(rho0, c0) * ((np.asarray(rho) / rho0) ** GAMMA - 1.0)
 
 

@@ -3,6 +3,7 @@
 import math
 from pathlib import Path
 
+from sphfem.fluid.eos import tait_pressure
 from sphfem.output.checkpoint import read_checkpoint, write_checkpoint
 from sphfem.output.rundir import prepare, write_status
 from sphfem.output.series import Series
@@ -103,7 +104,7 @@ class Outputs:
                 {
                     "velocity": vel_n,
                     "density": rho_n,
-                    "pressure": p.c0**2 * p.rho0 / 7 * ((rho_n / p.rho0) ** 7 - 1),
+                    "pressure": tait_pressure(rho_n, p.rho0, p.c0),
                     "id": state.ids,
                 },
             )
