@@ -134,3 +134,52 @@ def test_a_pulling_constraint_is_released():
     )
     assert not res.active[0] and res.kappa[0] == 0.0
     assert np.allclose(res.du_particles, 0.0)
+
+
+def test_contact_between_a_particle_and_a_free_plate_conserves_momentum():
+    """No supports, no gravity: a particle has moved 20 um into a free-floating plate at
+    rest. The contact solve with Wilson-theta's scalings (load theta at t + tau, motion
+    du_tau / theta^3), the particle's velocity corrected by du_p / dt and the plate
+    advanced by the Wilson update: total momentum unchanged to round-off, and the
+    particle ends on the moved surface."""
+    from sphfem.coupling.solve import contact_solve
+    from sphfem.solid.assembly import BandedCholesky
+    from sphfem.solid.dynamics import wilson_update
+    from sphfem.solid.model import Material, Structure
+
+    dt, theta = 2e-5, 1.42
+    tau = theta * dt
+    mesh = baffle_boundary()
+    s = Structure(mesh, Material(1.0e7, 0.3, 7850.0), fixed_nodes=[])
+    k_band, _ = s.tangent_band_and_force(np.zeros(s.asm.n_dof), s.new_modes())
+    factor = BandedCholesky(k_band + 6.0 / tau**2 * s.mass_band)
+    pts = np.array([[0.15 + 0.0015 - 2e-5, 0.05]])
+    part, seg, eta, normal, inv = find_invaders(pts, mesh.nodes, mesh.boundary, 0.002)
+    m_p = np.array([1000.0 * 0.0015**2])
+    zero = np.zeros(s.n_free)
+    res = contact_solve(
+        factor,
+        zero,
+        s.asm.free_index,
+        mesh.boundary[seg],
+        eta,
+        normal,
+        inv,
+        m_p,
+        dt,
+        force_scale=theta,
+        motion_scale=1 / theta**3,
+        motion_offset=zero,
+    )
+    u, v, a, du = wilson_update(zero, zero, zero, res.du_structure, dt, theta)
+    m = s.mass_matrix()
+    for d in range(2):
+        ones = np.tile(np.eye(2)[d], len(mesh.nodes))
+        p_structure = ones @ (m @ v)
+        p_particle = m_p[0] * res.du_particles[0, d] / dt
+        assert abs(p_structure + p_particle) < 1e-10 * abs(m_p[0] * res.du_particles[0, 0] / dt)
+    moved = (1 - eta[0]) * du.reshape(-1, 2)[mesh.boundary[seg[0], 0]] + eta[0] * du.reshape(-1, 2)[
+        mesh.boundary[seg[0], 1]
+    ]
+    gap = normal[0] @ (res.du_particles[0] - inv[0] - moved)
+    assert abs(gap) < 1e-10 * np.linalg.norm(inv[0])

@@ -57,10 +57,21 @@ def contact_solve(
     invasion,
     particle_mass,
     dt,
+    force_scale=1.0,
+    motion_scale=1.0,
+    motion_offset=None,
     max_active_set_iterations=20,
 ) -> ContactResult:
     """Solve the augmented step. factor.solve(B) applies K^-1 to a vector or (n, k) block;
-    rhs is the structure's right-hand side; seg_nodes (k, 2) the segment's node numbers."""
+    rhs is the structure's right-hand side; seg_nodes (k, 2) the segment's node numbers.
+
+    When the structure's unknown is not its displacement increment over the step (Wilson-
+    theta solves for du_tau at t + theta dt): the increment is motion_scale * du +
+    motion_offset (1/theta^3 and the known part), and the contact load enters its
+    equation times force_scale (theta: the load at t + dt seen at t + tau). Both are
+    scalars, so the Schur complement stays symmetric:
+        (D^-1 + fs ms G K^-1 G^T) kappa = ms G K^-1 rhs - n.O + G offset.
+    """
     k = len(eta)
     n = len(rhs)
     du_s0 = factor.solve(rhs)
@@ -72,8 +83,10 @@ def contact_solve(
     d_p = 2.0 * np.asarray(particle_mass, float) / dt**2
     kinv_gt = factor.solve(gs.T.copy()).reshape(n, k)  # K^-1 G_s^T
     # S = G_s K^-1 G_s^T + G_p D^-1 G_p^T, the particle part being |n|^2 / d_p = 1 / d_p
-    schur = gs @ kinv_gt + np.diag(1.0 / d_p)
-    target = gs @ du_s0 - np.einsum("ij,ij->i", normal, invasion)  # G A^-1 b - n.O
+    schur = force_scale * motion_scale * (gs @ kinv_gt) + np.diag(1.0 / d_p)
+    target = motion_scale * (gs @ du_s0) - np.einsum("ij,ij->i", normal, invasion)
+    if motion_offset is not None:
+        target += gs @ motion_offset
     active = np.ones(k, dtype=bool)
     kappa = np.zeros(k)
     for _ in range(max_active_set_iterations):
@@ -84,6 +97,6 @@ def contact_solve(
         if not pulling.any():
             break
         active &= ~pulling
-    du_s = du_s0 - kinv_gt @ kappa
+    du_s = du_s0 - force_scale * (kinv_gt @ kappa)
     du_p = -(kappa / d_p)[:, None] * normal
     return ContactResult(du_s, du_p, kappa, active)
