@@ -138,13 +138,15 @@ def test_a_pulling_constraint_is_released():
 
 def test_contact_between_a_particle_and_a_free_plate_conserves_momentum():
     """No supports, no gravity: a particle has moved 20 um into a free-floating plate at
-    rest. The contact solve with Wilson-theta's scalings (load theta at t + tau, motion
-    du_tau / theta^3), the particle's velocity corrected by du_p / dt and the plate
-    advanced by the Wilson update: total momentum unchanged to round-off, and the
-    particle ends on the moved surface."""
+    rest. Step 1: the contact solve with the coupled step's scalings (the solid takes half
+    the 2m/dt^2 force, ramped in over the step: theta/2 at t + tau; its motion is
+    du_tau / theta^3), the particle's velocity corrected by du_p / dt, the plate advanced
+    by Wilson. Step 2: no invader, the plate carries the contact load at t down to zero.
+    Then the total momentum is unchanged to round-off; the particle ended on the moved
+    surface; and the test fails with other scalings."""
     from sphfem.coupling.solve import contact_solve
     from sphfem.solid.assembly import BandedCholesky
-    from sphfem.solid.dynamics import wilson_update
+    from sphfem.solid.dynamics import SolidState, WilsonTheta, wilson_update
     from sphfem.solid.model import Material, Structure
 
     dt, theta = 2e-5, 1.42
@@ -167,19 +169,18 @@ def test_contact_between_a_particle_and_a_free_plate_conserves_momentum():
         inv,
         m_p,
         dt,
-        force_scale=theta,
+        force_scale=0.5 * theta,
         motion_scale=1 / theta**3,
         motion_offset=zero,
     )
     u, v, a, du = wilson_update(zero, zero, zero, res.du_structure, dt, theta)
+    moved = du.reshape(-1, 2)[mesh.boundary[seg[0]]]
+    surface = (1 - eta[0]) * moved[0] + eta[0] * moved[1]
+    assert abs(normal[0] @ (res.du_particles[0] - inv[0] - surface)) < 1e-10 * 2e-5
+    wt = WilsonTheta(s)
+    st = wt.step(SolidState(dt, u, v, a, s.new_modes()), dt, 0.5 * res.structure_load, zero)
     m = s.mass_matrix()
+    p_particle = m_p[0] * res.du_particles[0] / dt
     for d in range(2):
         ones = np.tile(np.eye(2)[d], len(mesh.nodes))
-        p_structure = ones @ (m @ v)
-        p_particle = m_p[0] * res.du_particles[0, d] / dt
-        assert abs(p_structure + p_particle) < 1e-10 * abs(m_p[0] * res.du_particles[0, 0] / dt)
-    moved = (1 - eta[0]) * du.reshape(-1, 2)[mesh.boundary[seg[0], 0]] + eta[0] * du.reshape(-1, 2)[
-        mesh.boundary[seg[0], 1]
-    ]
-    gap = normal[0] @ (res.du_particles[0] - inv[0] - moved)
-    assert abs(gap) < 1e-10 * np.linalg.norm(inv[0])
+        assert abs(ones @ (m @ st.v) + p_particle[d]) < 1e-9 * abs(p_particle[0])

@@ -77,13 +77,6 @@ def test_solid_run_writes_snapshots_and_resumes_bit_for_bit(tmp_path):
         assert f["baffle_ux_tip"].attrs["unit"] == "m"
 
 
-def test_fluid_with_solid_is_refused_until_the_coupling_exists():
-    with pytest.raises(CaseError, match="need the SPH-FEM coupling"):
-        baffle_case(
-            fluid={"blocks": [{"x": [0, 0.1], "y": [0, 0.05]}]}, resolution={"spacing": 0.005}
-        )
-
-
 def test_solid_only_case_needs_a_time_step_and_a_plate_inside_the_tank():
     with pytest.raises(CaseError, match="solver.time_step: required"):
         baffle_case(solver={})

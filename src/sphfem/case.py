@@ -227,11 +227,6 @@ class Case(Strict):
             if problems:
                 raise ValueError("; ".join(problems))
             return self
-        if self.solids:
-            problems.append(
-                "solids: fluid and solids in one case need the SPH-FEM coupling, which this "
-                "version does not have yet; run them as separate cases"
-            )
         if self.resolution is None:
             raise ValueError("resolution: required for a case with fluid")
         dx = self.resolution.spacing

@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from sphfem.case import Case, Harmonic, Record, lattice_points
+from sphfem.coupling.contact import find_invaders
+from sphfem.coupling.step import advance_coupled, count_inside, solid_segments
 from sphfem.fluid.eos import compressive_energy, density_from_pressure
 from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
 from sphfem.fluid.solver import FluidParameters, FluidScheme
@@ -193,6 +195,14 @@ class Simulation:
         kin0 = self.motion.kinematics(0.0)
         for body in self.solids:
             body.start(self.motion, kin0, case.gravity)
+        if self.solids and len(self.state.mass):  # water blocks minus the solids
+            keep = np.ones(len(self.state.mass), dtype=bool)
+            for body in self.solids:
+                radius = max(body.spec.thickness, case.h)
+                keep[
+                    find_invaders(self.state.pos, body.mesh.nodes, body.mesh.boundary, radius)[0]
+                ] = False
+            self.state = self.state.reordered(np.nonzero(keep)[0])
         self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
             -1, 2
         )
@@ -206,7 +216,8 @@ class Simulation:
         vel_n, rho_n = state.predicted()
         body = self.motion.uniform_body_force(kin, g)
         fld = self.scheme.field(state.pos, vel_n, rho_n, state.mass, body)
-        acc, drho, xsph = self.scheme.rates(fld)
+        blockers = np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
+        acc, drho, xsph = self.scheme.rates(fld, blockers)
         add_body_forces(acc, state.pos, vel_n, body[0], body[1], kin.omega, kin.alpha, pv[0], pv[1])
         return fld, vel_n, rho_n, acc, drho, xsph
 
@@ -243,10 +254,50 @@ class Simulation:
     def advance(self, state, kin, vel_n, acc, drho, xsph, dt) -> FluidState:
         """From t_n to t_n + dt given the rates at t_n: integrate, check, keep cell order."""
         state = self.integrate(state, acc, drho, xsph, dt, self.frame_power(state, kin, vel_n))
+        if self.solids:
+            self.couple(state, kin, dt)
+            # a correction off a solid's face that meets a wall may cross it by a hair
+            tank = self.case.tank
+            state.wall_reflections += reflect_into_tank(
+                state.pos,
+                state.vel,
+                tank.length,
+                tank.height,
+                tank.lid,
+                0.5 * self.case.resolution.spacing,
+            )
         self.check(state)
         if state.step % REORDER_EVERY == 0:
             state = state.reordered(self.scheme.cell_order(state.pos))
         return state
+
+    def couple(self, state, kin, dt):
+        """Contact of each solid with the predicted particles; the solids advance too."""
+        kin_next = self.motion.kinematics(kin.t + dt)
+        radius = self.case.h
+        for body in self.solids:
+            body.invaders, body.contact_force = advance_coupled(
+                body,
+                self.motion,
+                kin,
+                kin_next,
+                self.case.gravity,
+                dt,
+                state.pos,
+                state.vel,
+                state.mass,
+                radius,
+            )
+            inside = count_inside(body, state.pos, radius)
+            if inside:
+                raise SimulationUnstable(
+                    f"unstable at step {state.step}, t = {state.t:.6g} s: {inside} particle(s) "
+                    f"inside solid {body.name} after the contact correction",
+                    state.step,
+                    state.t,
+                    -1,
+                    (float("nan"), float("nan")),
+                )
 
     def advance_solids(self, kin, dt):
         """Each solid from t to t + dt under gravity, frame forces and its own loads."""
@@ -419,7 +470,8 @@ class Simulation:
                 if finished:
                     break
                 dt = land_on(outputs.next_event(case.end_time), state.t, dt_max)
-                self.advance_solids(kin, dt)
+                if self.scheme is None:
+                    self.advance_solids(kin, dt)
                 if self.scheme is not None:
                     state = self.advance(state, kin, vel_n, acc, drho, xsph, dt)
                 else:

@@ -31,6 +31,7 @@ class ContactResult:
     du_particles: np.ndarray  # (k, 2)
     kappa: np.ndarray  # (k,), <= 0; 0 where released
     active: np.ndarray  # (k,) bool
+    structure_load: np.ndarray  # -G_s^T kappa: the contact load on the free dofs
 
 
 def constraint_rows(free_index, seg_nodes, eta, normal):
@@ -76,7 +77,9 @@ def contact_solve(
     n = len(rhs)
     du_s0 = factor.solve(rhs)
     if k == 0:
-        return ContactResult(du_s0, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool))
+        return ContactResult(
+            du_s0, np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=bool), np.zeros(n)
+        )
     rows, cols, vals = constraint_rows(free_index, seg_nodes, eta, normal)
     gs = np.zeros((k, n))
     np.add.at(gs, (rows, cols), vals)
@@ -99,4 +102,4 @@ def contact_solve(
         active &= ~pulling
     du_s = du_s0 - force_scale * (kinv_gt @ kappa)
     du_p = -(kappa / d_p)[:, None] * normal
-    return ContactResult(du_s, du_p, kappa, active)
+    return ContactResult(du_s, du_p, kappa, active, -(gs.T @ kappa))

@@ -44,6 +44,9 @@ class SolidBody:
         }
         self.static_load = self._static_loads()
         self.state: SolidState | None = None
+        self.invaders = 0  # contact diagnostics of the last step (coupled runs)
+        self.contact_force = np.zeros(2)
+        self.contact_load = np.zeros(self.structure.n_free)  # on the free dofs, at t
 
     def face_segments(self, face):
         """Boundary segment indices of a mesh face (the ring runs lower, end, upper, start)."""
@@ -99,6 +102,9 @@ class SolidBody:
             row[f"{self.name}_ux_{name}"] = u[node, 0]
             row[f"{self.name}_uy_{name}"] = u[node, 1]
         row[f"{self.name}_kinetic"] = s.kinetic_energy(st.v)
+        row[f"{self.name}_invaders"] = self.invaders
+        row[f"{self.name}_contact_fx"] = self.contact_force[0]
+        row[f"{self.name}_contact_fy"] = self.contact_force[1]
         row[f"{self.name}_strain"] = s.strain_energy(u.ravel(), st.modes)
         return row
 
@@ -108,6 +114,9 @@ class SolidBody:
             cols[f"{self.name}_ux_{name}"] = "m"
             cols[f"{self.name}_uy_{name}"] = "m"
         cols[f"{self.name}_kinetic"] = "J/m"
+        cols[f"{self.name}_invaders"] = ""
+        cols[f"{self.name}_contact_fx"] = "N/m"
+        cols[f"{self.name}_contact_fy"] = "N/m"
         cols[f"{self.name}_strain"] = "J/m"
         return cols
 

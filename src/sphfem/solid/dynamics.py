@@ -55,19 +55,37 @@ class WilsonTheta:
 
     def step(self, st: SolidState, dt, load_t, load_next) -> SolidState:
         """Advance one step; load_t, load_next are R(t), R(t + dt) (free dofs)."""
+        factor, rhs = self.prepare(st, dt, load_t, load_next)
+        return self.finish(st, dt, factor.solve(rhs))
+
+    def prepare(self, st: SolidState, dt, load_t, load_next):
+        """(factor of K^, right-hand side) of the equation for du_tau at t + tau."""
         s, th = self.s, self.theta
         tau = th * dt
         mu = s.damping
         c_m = 6.0 / tau**2 + 3.0 * mu / tau  # K^ = K_T + c_m M, since C = mu M
         k_band, f_int = s.tangent_band_and_force(s.asm.expand(st.u), st.modes)
-        r_tau = load_t + th * (load_next - load_t)
-        out_of_balance = r_tau - f_int  # a new array: f_int is the model's work array
-        rhs = out_of_balance + self.mass @ (
+        self._r_tau = load_t + th * (load_next - load_t)
+        self._out_of_balance = self._r_tau - f_int  # a new array: f_int is a work array
+        rhs = self._out_of_balance + self.mass @ (
             6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a)
         )
-        du_tau = self._factor(k_band, c_m).solve(rhs)
+        self._c_m = c_m
+        return self._factor(k_band, c_m), rhs
+
+    def known_increment(self, st: SolidState, dt):
+        """The part of du over the step that does not depend on du_tau:
+        du = du_tau / theta^3 + dt v (1 - 1/theta^2) + dt^2/2 a (1 - 1/theta)."""
+        th = self.theta
+        return dt * st.v * (1 - 1 / th**2) + 0.5 * dt**2 * st.a * (1 - 1 / th)
+
+    def finish(self, st: SolidState, dt, du_tau) -> SolidState:
+        """The state at t + dt from du_tau (after optional equilibrium iterations)."""
+        s, th = self.s, self.theta
         if self.iterations:
-            du_tau = self._equilibrate(st, du_tau, r_tau, out_of_balance, tau, c_m)
+            du_tau = self._equilibrate(
+                st, du_tau, self._r_tau, self._out_of_balance, th * dt, self._c_m
+            )
         u, v, a, du = wilson_update(st.u, st.v, st.a, du_tau, dt, th)
         # the modes follow the displacement reached at t + dt (massless, linear in du)
         modes = st.modes.copy()

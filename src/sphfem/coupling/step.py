@@ -1,0 +1,72 @@
+"""One coupled step of a solid and the fluid particles around it (METHOD.md section 4).
+
+Given the fluid's predicted positions and half-step velocities at t + dt and a
+solid at t: the solid's Wilson-theta system, the invaders of the predicted
+positions, the contact solve, then the corrected particles and the solid at
+t + dt. The contact impulses are equal and opposite (see solve.py).
+"""
+
+import numpy as np
+
+from sphfem.coupling.contact import find_invaders
+from sphfem.coupling.solve import contact_solve
+
+SURFACE_MARGIN = 1e-3
+
+
+def solid_segments(body):
+    """The solid's boundary segments now, (n, 4) rows (ax, ay, bx, by)."""
+    x = body.mesh.nodes + body.displacement()
+    b = body.mesh.boundary
+    return np.column_stack([x[b[:, 0]], x[b[:, 1]]])
+
+
+def advance_coupled(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, radius):
+    """Advance `body` by dt in contact with particles (pos, vel corrected in place).
+
+    Returns (number of invaders, total contact force on the solid (fx, fy))."""
+    wilson = body.integrator
+    # The contact load is piecewise linear in time: the last step's at t, the new one
+    # at t + dt. A particle's impulse m du_p/dt is half of (2m/dt^2) du_p dt, so the
+    # solid carries half of that force; summed over steps the impulses balance.
+    r_now = body.body_load(motion, kin_now, gravity) + body.contact_load
+    r_next = body.body_load(motion, kin_next, gravity)
+    factor, rhs = wilson.prepare(body.state, dt, r_now, r_next)
+    th = wilson.theta
+    # Invaders are sought against the solid as it would be at t + dt without contact
+    # (the surface may move into a particle that was outside at t); the constraint then
+    # acts on the solid's motion relative to that prediction.
+    du_tau_free = factor.solve(rhs)
+    known = wilson.known_increment(body.state, dt)
+    du_free = body.structure.asm.expand(du_tau_free / th**3 + known).reshape(-1, 2)
+    x = body.mesh.nodes + body.displacement() + du_free
+    part, seg, eta, normal, invasion = find_invaders(pos, x, body.mesh.boundary, radius)
+    # aim a hair (1e-3 radius) outside the surface: the constraint holds along the normal
+    # of the segment before it rotates, and the hair covers that second-order error
+    target = invasion + SURFACE_MARGIN * radius * normal
+    res = contact_solve(
+        factor,
+        rhs,
+        body.structure.asm.free_index,
+        body.mesh.boundary[seg],
+        eta,
+        normal,
+        target,
+        mass[part],
+        dt,
+        force_scale=0.5 * th,
+        motion_scale=1.0 / th**3,
+        motion_offset=-du_tau_free / th**3,
+    )
+    pos[part] += res.du_particles
+    vel[part] += res.du_particles / dt
+    body.state = wilson.finish(body.state, dt, res.du_structure)
+    body.contact_load = 0.5 * res.structure_load
+    force = -(mass[part] / dt**2)[:, None] * res.du_particles  # impulse / dt
+    return len(part), force.sum(axis=0) if len(part) else np.zeros(2)
+
+
+def count_inside(body, pos, radius):
+    """Particles inside the solid at its current configuration."""
+    x = body.mesh.nodes + body.displacement()
+    return len(find_invaders(pos, x, body.mesh.boundary, radius)[0])
