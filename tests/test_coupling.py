@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+import numpy as np
+
 from sphfem import Simulation, load_case
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -27,3 +29,49 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection():
     assert abs(w / 6.8604e-5 - 1) < 0.05
     assert abs(force / weight - 1) < 0.05
     assert s["plate_invaders"].max() > 0  # the contact did the work
+
+
+def side_of_baffle(sim, pos):
+    """+1 right of the baffle's deflected mid-line at the particle's height, -1 left
+    (heights above the tip use the tip)."""
+    body = sim.solids[0]
+    mesh = body.mesh
+    centre = [mesh.node_at(i, mesh.n_through // 2) for i in range(mesh.n_along + 1)]
+    line = mesh.nodes[centre] + body.displacement()[centre]
+    x_at = np.interp(pos[:, 1], line[:, 1], line[:, 0])
+    return np.sign(pos[:, 0] - x_at)
+
+
+def test_no_particle_passes_through_the_baffle():
+    """The paper's tank with its baffle (E = 0.1 GPa) at dx = 3 mm for 0.2 s: every step
+    ends with no particle inside the baffle (the run would stop), and no particle below
+    the tip crosses the baffle's deflected mid-line (checked every step)."""
+    case = load_case(
+        EXAMPLES / "headline_baffle.toml",
+        overrides={
+            "end_time": 0.2,
+            "resolution": {"spacing": 0.003},
+            "output": {
+                "snapshot_interval": 0.0,
+                "checkpoint_interval": 0.0,
+                "series_interval": 0.01,
+            },
+        },
+    )
+    sim = Simulation(case)
+    side = dict(
+        zip(sim.state.ids.tolist(), side_of_baffle(sim, sim.state.pos).tolist(), strict=True)
+    )
+    crossed = []
+
+    def watch(state):
+        now = side_of_baffle(sim, state.pos)
+        below = state.pos[:, 1] < 0.075  # over the tip (0.08) water may pass
+        for i, s_now, low in zip(state.ids.tolist(), now.tolist(), below.tolist(), strict=True):
+            if low and s_now != side[i]:
+                crossed.append((i, state.t))
+            side[i] = s_now
+
+    s = sim.run(progress=watch).series
+    assert crossed == []
+    assert s["baffle_invaders"].max() > 0 and abs(s["baffle_ux_tip"]).max() > 1e-4

@@ -52,6 +52,32 @@ class SimulationUnstable(RuntimeError):
         self.step, self.time, self.particle, self.position = step, time, particle, position
 
 
+def clear_of(body, pos, gap):
+    """True for points outside the solid's reference shape and at least `gap` from it."""
+    d = np.full(len(pos), np.inf)
+    x = body.mesh.nodes
+    for a, b in body.mesh.boundary:
+        e = x[b] - x[a]
+        t = np.clip(((pos - x[a]) @ e) / (e @ e), 0.0, 1.0)
+        d = np.minimum(d, np.linalg.norm(x[a] + t[:, None] * e - pos, axis=1))
+    radius = max(body.spec.thickness, gap)
+    inside = np.zeros(len(pos), dtype=bool)
+    inside[find_invaders(pos, x, body.mesh.boundary, radius)[0]] = True
+    return ~inside & (d >= gap * (1 - 1e-9))
+
+
+def faces_off_the_walls(mesh, tank):
+    """Boundary segments of a solid that water can touch: not those lying on a tank wall
+    (a baffle's clamped foot on the floor, a plate's ends against the side walls), which
+    would push particles through the wall."""
+    x = mesh.nodes[mesh.boundary]  # (n_seg, 2 nodes, 2)
+    tol = 1e-9 * max(tank.length, tank.height)
+    on_wall = np.zeros(len(mesh.boundary), dtype=bool)
+    for axis, plane in ((0, 0.0), (0, tank.length), (1, 0.0), (1, tank.height)):
+        on_wall |= np.all(np.abs(x[:, :, axis] - plane) < tol, axis=1)
+    return np.nonzero(~on_wall)[0]
+
+
 def land_on(event: float, t: float, dt: float) -> float:
     """Shorten dt so that steps land exactly on the next output time (never below dt/2)."""
     remaining = event - t
@@ -195,13 +221,13 @@ class Simulation:
         kin0 = self.motion.kinematics(0.0)
         for body in self.solids:
             body.start(self.motion, kin0, case.gravity)
-        if self.solids and len(self.state.mass):  # water blocks minus the solids
+            body.contact_faces = faces_off_the_walls(body.mesh, case.tank)
+        if self.solids and len(self.state.mass):
+            # water blocks minus the solids: a particle's square of side dx may not
+            # overlap a solid, so none starts closer than dx/2 to one (or on its face)
             keep = np.ones(len(self.state.mass), dtype=bool)
             for body in self.solids:
-                radius = max(body.spec.thickness, case.h)
-                keep[
-                    find_invaders(self.state.pos, body.mesh.nodes, body.mesh.boundary, radius)[0]
-                ] = False
+                keep &= clear_of(body, self.state.pos, 0.5 * case.resolution.spacing)
             self.state = self.state.reordered(np.nonzero(keep)[0])
         self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
             -1, 2

@@ -25,6 +25,9 @@ from sphfem.geometry import bin_segments
 def find_invaders(pos, x, seg, radius):
     """Particles of `pos` inside the polygon (x[seg]).
 
+    The chain may be open (faces lying on a tank wall left out by the caller): an end
+    vertex then uses its one segment's normal.
+
     Returns (particle, segment, eta, normal (k, 2), invasion (k, 2)): invasion O is the
     vector from the particle to the nearest surface point, eta in [0, 1] the position of
     that point along segment (F, S), normal the segment's outward unit normal.
@@ -39,7 +42,7 @@ def find_invaders(pos, x, seg, radius):
         length = math.hypot(dx, dy)
         nrm[k, 0] = dy / length
         nrm[k, 1] = -dx / length
-    prev = np.empty(n_seg, dtype=np.int64)  # segment ending where segment k starts
+    prev = -np.ones(n_seg, dtype=np.int64)  # segment ending where segment k starts
     for k in range(n_seg):
         for m in range(n_seg):
             if seg[m, 1] == seg[k, 0]:
@@ -86,14 +89,12 @@ def find_invaders(pos, x, seg, radius):
         cy = ay + best_eta * (by - ay)
         nx_, ny_ = nrm[k, 0], nrm[k, 1]
         sx, sy = nx_, ny_
-        if best_eta == 0.0:  # the vertex F, shared with the previous segment
+        if best_eta == 0.0 and prev[k] >= 0:  # the vertex F, shared with the previous one
             sx, sy = nx_ + nrm[prev[k], 0], ny_ + nrm[prev[k], 1]
-        elif best_eta == 1.0:  # the vertex S, shared with the next segment
-            nxt = -1
+        elif best_eta == 1.0:  # the vertex S, shared with the next segment (if any)
             for m in range(n_seg):
                 if prev[m] == k:
-                    nxt = m
-            sx, sy = nx_ + nrm[nxt, 0], ny_ + nrm[nxt, 1]
+                    sx, sy = nx_ + nrm[m, 0], ny_ + nrm[m, 1]
         if (px - cx) * sx + (py - cy) * sy >= 0.0:
             continue  # outside (or on the surface)
         out_p.append(i)

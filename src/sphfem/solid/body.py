@@ -47,6 +47,7 @@ class SolidBody:
         self.invaders = 0  # contact diagnostics of the last step (coupled runs)
         self.contact_force = np.zeros(2)
         self.contact_load = np.zeros(self.structure.n_free)  # on the free dofs, at t
+        self.contact_faces = np.arange(len(mesh.boundary))  # the segments water can touch
 
     def face_segments(self, face):
         """Boundary segment indices of a mesh face (the ring runs lower, end, upper, start)."""
