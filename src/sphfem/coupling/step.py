@@ -43,7 +43,6 @@ def advance_coupled(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass
     known = wilson.known_increment(body.state, dt)
     faces = body.mesh.boundary[body.contact_faces]
     du_tau_ref = factor.solve(rhs)
-    found = None
     for _ in range(MAX_CONTACT_PASSES):
         du_ref = body.structure.asm.expand(du_tau_ref / th**3 + known).reshape(-1, 2)
         x = body.mesh.nodes + body.displacement() + du_ref
@@ -70,13 +69,11 @@ def advance_coupled(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass
         du_new = body.structure.asm.expand(res.du_structure / th**3 + known).reshape(-1, 2)
         x_new = body.mesh.nodes + body.displacement() + du_new
         again = find_invaders(moved, x_new, faces, radius)[0]
-        if len(again) == 0:
-            break
-        found = set(part.tolist())
-        if set(again.tolist()) <= found:  # the same particles: the second-order hair
+        # done when no particle is left inside, or only those just constrained (then by
+        # the second-order residue the hair covers)
+        if set(again.tolist()) <= set(part.tolist()):
             break
         du_tau_ref = res.du_structure
-    del found
     pos[part] += res.du_particles
     vel[part] += res.du_particles / dt
     body.state = wilson.finish(body.state, dt, res.du_structure)
