@@ -1,0 +1,78 @@
+"""Cost of the coupling: the paper's tank with and without its baffle.
+
+Times `--steps` steps of examples/headline_tank.toml (fluid only) and of
+examples/headline_baffle.toml (fluid + baffle, coupled) from the same developed
+state (`--settle` simulated seconds of the coupled case first), best of
+`--repeats`, with the given thread count; prints wall ms per step, wall seconds
+per simulated second, the coupling's overhead, and the share of the coupled step
+spent in the fluid rates, in the contact + solid step and elsewhere.
+
+    python benchmarks/bench_coupled.py [--settle 0.1] [--steps 200] [--threads 2]
+"""
+
+import argparse
+import time
+from pathlib import Path
+
+import numba
+
+from sphfem import Simulation, load_case
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def run_steps(sim, state, n, timings):
+    for _ in range(n):
+        kin = sim.motion.kinematics(state.t)
+        t0 = time.perf_counter()
+        fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
+        t1 = time.perf_counter()
+        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
+        t2 = time.perf_counter()
+        timings["fluid"] += t1 - t0
+        timings["advance"] += t2 - t1
+    return state
+
+
+def measure(case, settle, steps, repeats):
+    sim = Simulation(case)
+    state = sim.state
+    timings = {"fluid": 0.0, "advance": 0.0}
+    while state.t < settle:
+        state = run_steps(sim, state, 50, timings)
+    best = None
+    for _ in range(repeats):
+        timings = {"fluid": 0.0, "advance": 0.0}
+        t0 = time.perf_counter()
+        end = run_steps(sim, state, steps, timings)
+        wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, end.t - state.t, dict(timings))
+    return len(state.mass), best
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--settle", type=float, default=0.1)
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    numba.set_num_threads(args.threads)
+    results = {}
+    for name in ("headline_tank", "headline_baffle"):
+        case = load_case(EXAMPLES / f"{name}.toml")
+        n, (wall, simulated, t) = measure(case, args.settle, args.steps, args.repeats)
+        results[name] = wall / args.steps
+        share = {k: v / wall for k, v in t.items()}
+        print(
+            f"{name}: particles={n} threads={args.threads} steps={args.steps} "
+            f"ms_per_step={1e3 * wall / args.steps:.3f} wall_s_per_sim_s={wall / simulated:.1f} "
+            f"fluid_rates={100 * share['fluid']:.0f}% advance={100 * share['advance']:.0f}%"
+        )
+    overhead = results["headline_baffle"] / results["headline_tank"] - 1
+    print(f"coupling_overhead_percent={100 * overhead:.1f}")
+
+
+if __name__ == "__main__":
+    main()
