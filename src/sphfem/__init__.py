@@ -8,8 +8,15 @@ Quick use from Python::
     t, eta = result.series["t"], result.series["eta_middle"]
 """
 
-from sphfem.case import Case, CaseError, load_case
-from sphfem.simulation import Result, Simulation, SimulationUnstable, run
+import os
+
+# Numba's OpenMP workers would otherwise fall asleep during the serial parts of a step
+# (the solid, the contact) and pay a wake-up at every parallel loop: measured on the
+# coupled headline tank, 5.50 -> 4.43 ms per step. A user's own setting is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "ACTIVE")
+
+from sphfem.case import Case, CaseError, load_case  # noqa: E402
+from sphfem.simulation import Result, Simulation, SimulationUnstable, run  # noqa: E402
 
 __all__ = [
     "Case",

@@ -167,8 +167,7 @@ class TankMotion:
         return g, dg
 
 
-@njit(cache=True, parallel=True)
-def add_body_forces(acc, pos, vel, bx, by, omega, alpha, px, py):
+def _add_body_forces(acc, pos, vel, bx, by, omega, alpha, px, py):
     """acc += uniform (bx, by) + Euler + centrifugal + Coriolis terms."""
     w2 = omega * omega
     for i in prange(pos.shape[0]):
@@ -176,6 +175,12 @@ def add_body_forces(acc, pos, vel, bx, by, omega, alpha, px, py):
         ry = pos[i, 1] - py
         acc[i, 0] += bx + alpha * ry + w2 * rx + 2.0 * omega * vel[i, 1]
         acc[i, 1] += by - alpha * rx + w2 * ry - 2.0 * omega * vel[i, 0]
+
+
+# the fluid's many particles in parallel; a solid's few nodes serially (a parallel
+# launch costs more than the loop)
+add_body_forces = njit(cache=True, parallel=True)(_add_body_forces)
+add_body_forces_serial = njit(cache=True)(_add_body_forces)
 
 
 @njit(cache=True)

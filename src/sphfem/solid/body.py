@@ -70,7 +70,7 @@ class SolidBody:
 
     def body_load(self, motion, kin, gravity):
         """Gravity and the tank frame's forces on the current configuration."""
-        from sphfem.motion import add_body_forces
+        from sphfem.motion import add_body_forces_serial
 
         s = self.structure
         x = self.mesh.nodes.copy()
@@ -80,7 +80,7 @@ class SolidBody:
             v = s.asm.expand(self.state.v).reshape(-1, 2)
         bx, by = motion.uniform_body_force(kin, gravity)
         b = np.zeros_like(x)
-        add_body_forces(b, x, v, bx, by, kin.omega, kin.alpha, *motion.pivot)
+        add_body_forces_serial(b, x, v, bx, by, kin.omega, kin.alpha, *motion.pivot)
         return s.body_force(b) + self.static_load
 
     def start(self, motion, kin, gravity):
