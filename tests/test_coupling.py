@@ -15,7 +15,7 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection():
     deflection is within 5 % of thin-plate theory (6.8604e-5 m; the dry FE plate under
     the same load gives 7.0003e-5 m, its shear included) and the contact force carries
     the water's weight within 5 %. No particle ends a step inside the plate (the run
-    would stop). Measured: -6.988e-5 m (+1.9 %), contact 101 % of the weight."""
+    would stop). Measured: -6.988e-5 m (+1.9 %), contact 100.6 % of the weight."""
     case = load_case(EXAMPLES / "hydrostatic_plate.toml")
     s = Simulation(case).run().series
     late = s["t"] > 0.5
