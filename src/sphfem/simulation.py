@@ -66,18 +66,6 @@ def clear_of(body, pos, gap):
     return ~inside & (d >= gap * (1 - 1e-9))
 
 
-def faces_off_the_walls(mesh, tank):
-    """Boundary segments of a solid that water can touch: not those lying on a tank wall
-    (a baffle's clamped foot on the floor, a plate's ends against the side walls), which
-    would push particles through the wall."""
-    x = mesh.nodes[mesh.boundary]  # (n_seg, 2 nodes, 2)
-    tol = 1e-9 * max(tank.length, tank.height)
-    on_wall = np.zeros(len(mesh.boundary), dtype=bool)
-    for axis, plane in ((0, 0.0), (0, tank.length), (1, 0.0), (1, tank.height)):
-        on_wall |= np.all(np.abs(x[:, :, axis] - plane) < tol, axis=1)
-    return np.nonzero(~on_wall)[0]
-
-
 def land_on(event: float, t: float, dt: float) -> float:
     """Shorten dt so that steps land exactly on the next output time (never below dt/2)."""
     remaining = event - t
@@ -89,7 +77,6 @@ def land_on(event: float, t: float, dt: float) -> float:
 
 
 def motion_from_case(case: Case) -> TankMotion:
-
     def signal(spec, scale=1.0):
         if spec is None:
             return ZeroSignal()
@@ -172,7 +159,6 @@ def initial_state(case: Case) -> FluidState:
             ids=np.zeros(0, dtype=np.int64),
         )
     pos = lattice_points(case)
-
     rho0, c0, dx = case.fluid.density, case.sound_speed, case.resolution.spacing
     top = np.zeros(len(pos))
     for b in case.fluid.blocks:
@@ -217,11 +203,10 @@ class Simulation:
         self.scheme = scheme_from_case(case) if case.fluid.blocks else None
         self.motion = motion_from_case(case)
         self.state = initial_state(case)
-        self.solids = [SolidBody(spec, case.solver) for spec in case.solids]
+        self.solids = [SolidBody(spec, case.solver, case.tank) for spec in case.solids]
         kin0 = self.motion.kinematics(0.0)
         for body in self.solids:
             body.start(self.motion, kin0, case.gravity)
-            body.contact_faces = faces_off_the_walls(body.mesh, case.tank)
         if self.solids and len(self.state.mass):
             # water blocks minus the solids: a particle's square of side dx may not
             # overlap a solid, so none starts closer than dx/2 to one (or on its face)
@@ -258,10 +243,6 @@ class Simulation:
     def integrate(self, state: FluidState, acc, drho, xsph, dt, power) -> FluidState:
         kick = 0.5 * (state.dt_prev + dt)
         pos, vel, rho = kick_drift(state.pos, state.vel, state.rho, acc, drho, xsph, kick, dt)
-        tank = self.case.tank
-        bounced = reflect_into_tank(
-            pos, vel, tank.length, tank.height, tank.lid, 0.5 * self.case.resolution.spacing
-        )
         return FluidState(
             t=state.t + dt,
             step=state.step + 1,
@@ -274,24 +255,25 @@ class Simulation:
             ids=state.ids,
             dt_prev=dt,
             frame_work=state.frame_work + power * dt,
-            wall_reflections=state.wall_reflections + bounced,
+            wall_reflections=state.wall_reflections,
         )
 
     def advance(self, state, kin, vel_n, acc, drho, xsph, dt) -> FluidState:
-        """From t_n to t_n + dt given the rates at t_n: integrate, check, keep cell order."""
+        """From t_n to t_n + dt given the rates at t_n: integrate, contact with the solids,
+        bounce wall touches (after the contact: a correction off a solid's face that meets
+        a wall may cross it by a hair), check, keep cell order."""
         state = self.integrate(state, acc, drho, xsph, dt, self.frame_power(state, kin, vel_n))
         if self.solids:
             self.couple(state, kin, dt)
-            # a correction off a solid's face that meets a wall may cross it by a hair
-            tank = self.case.tank
-            state.wall_reflections += reflect_into_tank(
-                state.pos,
-                state.vel,
-                tank.length,
-                tank.height,
-                tank.lid,
-                0.5 * self.case.resolution.spacing,
-            )
+        tank = self.case.tank
+        state.wall_reflections += reflect_into_tank(
+            state.pos,
+            state.vel,
+            tank.length,
+            tank.height,
+            tank.lid,
+            0.5 * self.case.resolution.spacing,
+        )
         self.check(state)
         if state.step % REORDER_EVERY == 0:
             state = state.reordered(self.scheme.cell_order(state.pos))
@@ -341,7 +323,6 @@ class Simulation:
                 )
 
     def check(self, state: FluidState):
-
         L, H = self.case.tank.length, self.case.tank.height
         i = first_outside(state.pos, state.vel, state.rho, L, H)
         if i < 0:
@@ -443,7 +424,6 @@ class Simulation:
             "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
             "wall_reflections": state.wall_reflections,
         }
-
         for name, p in zip(
             self.case.probes.pressure, self.scheme.pressure(fld, self.pressure_points), strict=True
         ):

@@ -9,10 +9,22 @@ from sphfem.solid.model import Material, Structure
 FACE_SEGMENTS = {"lower": 0, "end": 1, "upper": 2, "start": 3}
 
 
+def faces_off_the_walls(mesh, tank):
+    """Boundary segments of a solid that water can touch: not those lying on a tank wall
+    (a baffle's clamped foot on the floor, a plate's ends against the side walls), which
+    would push particles through the wall."""
+    x = mesh.nodes[mesh.boundary]  # (n_seg, 2 nodes, 2)
+    tol = 1e-9 * max(tank.length, tank.height)
+    on_wall = np.zeros(len(mesh.boundary), dtype=bool)
+    for axis, plane in ((0, 0.0), (0, tank.length), (1, 0.0), (1, tank.height)):
+        on_wall |= np.all(np.abs(x[:, :, axis] - plane) < tol, axis=1)
+    return np.nonzero(~on_wall)[0]
+
+
 class SolidBody:
     """Built from a case's `Solid` entry (sphfem.case.Solid) and its structural solver."""
 
-    def __init__(self, spec, solver):
+    def __init__(self, spec, solver, tank=None):
         self.spec = spec
         self.name = spec.name
         mesh = plate_mesh(
@@ -47,7 +59,10 @@ class SolidBody:
         self.invaders = 0  # contact diagnostics of the last step (coupled runs)
         self.contact_force = np.zeros(2)
         self.contact_load = np.zeros(self.structure.n_free)  # on the free dofs, at t
-        self.contact_faces = np.arange(len(mesh.boundary))  # the segments water can touch
+        # the segments water can touch: all, less those lying on the tank's walls
+        self.contact_faces = (
+            np.arange(len(mesh.boundary)) if tank is None else faces_off_the_walls(mesh, tank)
+        )
 
     def face_segments(self, face):
         """Boundary segment indices of a mesh face (the ring runs lower, end, upper, start)."""
