@@ -71,3 +71,61 @@ def test_the_dry_side_feels_nothing_and_the_forces_balance():
     assert force[normal[:, 0] < -0.5, 0].sum() > 0.0  # the water pushes the baffle right
     total = mass @ acc
     np.testing.assert_allclose(total, -force.sum(axis=0), atol=1e-12 * np.abs(force).sum())
+
+
+def test_the_cell_search_finds_the_same_sums_as_all_pairs():
+    """wall_pressure and wall_rates look for each particle's partners in the 3 x 3 cells
+    of side 2h around it: on water jittered around both faces of the baffle, moving, the
+    pressures, rates and wall forces equal those of a direct sum over all pairs (NumPy,
+    the same formulas) to 1e-12."""
+    from sphfem.coupling.wall_particles import pair_coefficient
+
+    rng = np.random.default_rng(7)
+    mesh, walls = baffle_walls()
+    zero = np.zeros_like(mesh.nodes)
+    wpos, anchor, normal, wvel, wacc = walls.kinematics(mesh.nodes, zero, zero)
+    wvel = rng.normal(0.0, 0.1, wvel.shape)
+    left, *_ = resting_water(0.08, 0.1 - 0.0015, 0.07)
+    right, *_ = resting_water(0.1 + 0.0015, 0.12, 0.07)
+    pos = np.vstack([left, right]) + rng.uniform(-0.3 * DX, 0.3 * DX, (len(left) + len(right), 2))
+    pres = RHO0 * G * (0.07 - pos[:, 1]) + rng.normal(0.0, 50.0, len(pos))
+    rho = density_from_pressure(pres, RHO0, C0)
+    vel, mass, sound = rng.normal(0.0, 0.2, pos.shape), rho * DX * DX, C0 * (rho / RHO0) ** 3
+    wp = wall_pressure(wpos, anchor, normal, wacc, pos, rho, pres, 0.0, -G, H)
+    wr = density_from_pressure(wp, RHO0, C0)
+    acc, drho, force = np.zeros((len(pos), 2)), np.zeros(len(pos)), np.zeros((len(wpos), 2))
+    wmass = RHO0 * walls.volume
+    wall_rates(
+        pos, vel, rho, pres, sound, mass, wpos, wvel, wr, wp, wmass,
+        anchor, normal, C0, H, 0.2, 1.0, 0.001, acc, drho, force,
+    )  # fmt: skip
+    # the direct sums
+    d = wpos[:, None, :] - pos[None, :, :]  # (wall, water, 2)
+    r = np.linalg.norm(d, axis=2)
+    front = np.einsum("bfk,bk->bf", pos[None, :, :] - anchor[:, None, :], normal) >= 0.0
+    pairs = (r < 2 * H) & front
+    w = np.where(pairs, np.array([[kernel(q) for q in row] for row in r]), 0.0)
+    sw = w.sum(axis=1)
+    srx, sry = (w * d[:, :, 0]) @ rho, (w * d[:, :, 1]) @ rho
+    num = w @ pres + (0.0 - wacc[:, 0]) * srx + (-G - wacc[:, 1]) * sry
+    expected_p = np.where(sw > 0, np.maximum(num / np.where(sw > 0, sw, 1.0), 0.0), 0.0)
+    np.testing.assert_allclose(wp, expected_p, rtol=1e-12, atol=1e-12 * expected_p.max())
+    e_acc, e_drho, e_force = np.zeros_like(acc), np.zeros_like(drho), np.zeros_like(force)
+    for b, f in zip(*np.nonzero(pairs), strict=True):
+        dx, dy = -d[b, f]
+        coef, cont = pair_coefficient(
+            dx, dy, vel[f, 0] - wvel[b, 0], vel[f, 1] - wvel[b, 1], rho[f], pres[f], sound[f],
+            wr[b], wp[b], C0, wmass[b], H, 0.2, 1.0, 0.001,
+        )  # fmt: skip
+        e_acc[f] += coef * np.array([dx, dy])
+        e_drho[f] += cont
+        e_force[b] -= mass[f] * coef * np.array([dx, dy])
+    assert pairs.sum() > 500 and np.abs(force).max() > 0.0
+    for got, want in ((acc, e_acc), (drho, e_drho), (force, e_force)):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def kernel(r):
+    from sphfem.fluid.kernel import kernel_w
+
+    return kernel_w(r, H)

@@ -20,8 +20,11 @@ method = "wall_particles"), the solid's wet faces carry layers of wall particles
   nodes by (1 - eta, eta): the water's pressure integrated onto the FE nodes.
 
 The contact of METHOD.md section 4 is kept as the guard against penetration.
-The searches run on the water near the solid (its box grown by 2h) by direct
-loops: a few hundred particles against a few hundred wall particles.
+The searches run on the water near the solid (its box grown by 2h), each particle
+looking at the other set's particles in the 3 x 3 cells of side 2h around it: a few
+hundred water particles against a few hundred wall particles, of which about a dozen
+are within reach of each (the direct loops over all pairs cost 0.3-0.4 ms a step in
+the paper's tank at dx = 1.5 mm).
 """
 
 import math
@@ -31,6 +34,7 @@ from numba import njit, prange
 
 from sphfem.fluid.eos import density_from_pressure, tait_pressure
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
+from sphfem.fluid.neighbours import sort_into_cells
 from sphfem.geometry import points_in_box
 
 
@@ -61,15 +65,7 @@ class WallParticles:
     def kinematics(self, x, v, a):
         """(position, anchor, outward normal, velocity, acceleration) of each wall
         particle for nodal positions, velocities, accelerations (n_nodes, 2)."""
-        f, s = self.faces[self.seg, 0], self.faces[self.seg, 1]
-        e = x[s] - x[f]
-        normal = np.column_stack([e[:, 1], -e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]
-        w = self.eta[:, None]
-        anchor = x[f] + w * e
-        pos = anchor - self.depth[:, None] * normal
-        vel = (1.0 - w) * v[f] + w * v[s]
-        acc = (1.0 - w) * a[f] + w * a[s]
-        return pos, anchor, normal, vel, acc
+        return wall_kinematics(x, v, a, self.faces, self.seg, self.eta, self.depth)
 
     def nodal_load(self, force, n_nodes):
         """Full-dof load (2 n_nodes,) of the wall particles' forces (k, 2)."""
@@ -78,6 +74,28 @@ class WallParticles:
         np.add.at(out, self.faces[self.seg, 0], (1.0 - w) * force)
         np.add.at(out, self.faces[self.seg, 1], w * force)
         return out.ravel()
+
+
+@njit(cache=True)
+def wall_kinematics(x, v, a, faces, seg, eta, depth):
+    """WallParticles.kinematics: wall particle k sits depth[k] below the point eta[k]
+    of face seg[k] (nodes F, S), whose outward normal is its edge S - F turned right;
+    it moves as that point does."""
+    n = seg.shape[0]
+    pos, anchor, normal = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+    vel, acc = np.empty((n, 2)), np.empty((n, 2))
+    for k in range(n):
+        f, s = faces[seg[k], 0], faces[seg[k], 1]
+        ex, ey = x[s, 0] - x[f, 0], x[s, 1] - x[f, 1]
+        length = math.hypot(ex, ey)
+        normal[k, 0], normal[k, 1] = ey / length, -ex / length
+        w = eta[k]
+        for d in range(2):
+            anchor[k, d] = x[f, d] + w * (x[s, d] - x[f, d])
+            pos[k, d] = anchor[k, d] - depth[k] * normal[k, d]
+            vel[k, d] = (1.0 - w) * v[f, d] + w * v[s, d]
+            acc[k, d] = (1.0 - w) * a[f, d] + w * a[s, d]
+    return pos, anchor, normal, vel, acc
 
 
 def water_wall_forces(walls, x, v, a, pos, vel, rho, mass, body_force, p):
@@ -107,28 +125,59 @@ def in_front(px, py, anchor, normal, b):
     return (px - anchor[b, 0]) * normal[b, 0] + (py - anchor[b, 1]) * normal[b, 1] >= 0.0
 
 
+@njit(cache=True)
+def reach_cells(points, others, h):
+    """Cells of side 2h over the box of both (non-empty) point sets, `points` sorted
+    into them: (order, cell_start, x0, y0, nx, ny). Every point of `points` within 2h of
+    a point of `others` lies in the 3 x 3 cells around that point's cell."""
+    size = 2.0 * h
+    x0 = min(points[:, 0].min(), others[:, 0].min())
+    y0 = min(points[:, 1].min(), others[:, 1].min())
+    x1 = max(points[:, 0].max(), others[:, 0].max())
+    y1 = max(points[:, 1].max(), others[:, 1].max())
+    nx = int((x1 - x0) / size) + 1
+    ny = int((y1 - y0) / size) + 1
+    order, start = sort_into_cells(points, x0, y0, size, nx, ny)
+    return order, start, x0, y0, nx, ny
+
+
+@njit(cache=True, inline="always")
+def cell_rows(x, y, x0, y0, size, nx, ny):
+    """(first row, last row, first column, last column) of the 3 x 3 cells around the
+    cell of (x, y), clipped to the grid."""
+    cx = min(max(int((x - x0) / size), 0), nx - 1)
+    cy = min(max(int((y - y0) / size), 0), ny - 1)
+    return max(cy - 1, 0), min(cy + 1, ny - 1), max(cx - 1, 0), min(cx + 1, nx - 1)
+
+
 @njit(cache=True, parallel=True)
 def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h):
     """Adami's extrapolated pressure of each wall particle (0 with no water in reach)."""
     nw = wpos.shape[0]
     out = np.zeros(nw)
+    if fpos.shape[0] == 0:
+        return out
     r2max = 4.0 * h * h
+    order, start, x0, y0, nx, ny = reach_cells(fpos, wpos, h)
     for b in prange(nw):
         sw = 0.0
         sp = 0.0
         srx = 0.0
         sry = 0.0
-        for f in range(fpos.shape[0]):
-            dx = wpos[b, 0] - fpos[f, 0]
-            dy = wpos[b, 1] - fpos[f, 1]
-            r2 = dx * dx + dy * dy
-            if r2 >= r2max or not in_front(fpos[f, 0], fpos[f, 1], anchor, normal, b):
-                continue
-            w = kernel_w(math.sqrt(r2), h)
-            sw += w
-            sp += fpres[f] * w
-            srx += frho[f] * dx * w
-            sry += frho[f] * dy * w
+        jy0, jy1, jx0, jx1 = cell_rows(wpos[b, 0], wpos[b, 1], x0, y0, 2.0 * h, nx, ny)
+        for jy in range(jy0, jy1 + 1):
+            for m in range(start[jy * nx + jx0], start[jy * nx + jx1 + 1]):
+                f = order[m]
+                dx = wpos[b, 0] - fpos[f, 0]
+                dy = wpos[b, 1] - fpos[f, 1]
+                r2 = dx * dx + dy * dy
+                if r2 >= r2max or not in_front(fpos[f, 0], fpos[f, 1], anchor, normal, b):
+                    continue
+                w = kernel_w(math.sqrt(r2), h)
+                sw += w
+                sp += fpres[f] * w
+                srx += frho[f] * dx * w
+                sry += frho[f] * dy * w
         if sw > 0.0:
             # clipped at 0: a wall does not pull on the water (and the equation of
             # state's inverse needs P > -B, which a fast-receding wall could cross)
@@ -180,26 +229,36 @@ def wall_rates(
     """Add the wall particles' pressure, viscosity and continuity terms to the water's
     acc and drho (rows of fpos), and write each wall particle's reaction wforce."""
     nf, nw = fpos.shape[0], wpos.shape[0]
+    if nf == 0 or nw == 0:
+        return
+    size = 2.0 * h
+    w_order, w_start, x0, y0, nx, ny = reach_cells(wpos, fpos, h)
     for f in prange(nf):
-        for b in range(nw):
-            near, coef, cont, dx, dy = water_wall_terms(
-                f, b, fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres, wmass,
-                anchor, normal, c0, h, alpha, beta, eta2,
-            )  # fmt: skip
-            if near:
-                acc[f, 0] += coef * dx
-                acc[f, 1] += coef * dy
-                drho[f] += cont
+        jy0, jy1, jx0, jx1 = cell_rows(fpos[f, 0], fpos[f, 1], x0, y0, size, nx, ny)
+        for jy in range(jy0, jy1 + 1):
+            for m in range(w_start[jy * nx + jx0], w_start[jy * nx + jx1 + 1]):
+                near, coef, cont, dx, dy = water_wall_terms(
+                    f, w_order[m], fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres,
+                    wmass, anchor, normal, c0, h, alpha, beta, eta2,
+                )  # fmt: skip
+                if near:
+                    acc[f, 0] += coef * dx
+                    acc[f, 1] += coef * dy
+                    drho[f] += cont
+    f_order, f_start, x0, y0, nx, ny = reach_cells(fpos, wpos, h)
     for b in prange(nw):
         fx = 0.0
         fy = 0.0
-        for f in range(nf):
-            near, coef, _, dx, dy = water_wall_terms(
-                f, b, fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres, wmass,
-                anchor, normal, c0, h, alpha, beta, eta2,
-            )  # fmt: skip
-            if near:
-                fx -= fmass[f] * coef * dx
-                fy -= fmass[f] * coef * dy
+        jy0, jy1, jx0, jx1 = cell_rows(wpos[b, 0], wpos[b, 1], x0, y0, size, nx, ny)
+        for jy in range(jy0, jy1 + 1):
+            for m in range(f_start[jy * nx + jx0], f_start[jy * nx + jx1 + 1]):
+                f = f_order[m]
+                near, coef, _, dx, dy = water_wall_terms(
+                    f, b, fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres, wmass,
+                    anchor, normal, c0, h, alpha, beta, eta2,
+                )  # fmt: skip
+                if near:
+                    fx -= fmass[f] * coef * dx
+                    fy -= fmass[f] * coef * dy
         wforce[b, 0] = fx
         wforce[b, 1] = fy
