@@ -24,13 +24,16 @@ from sphfem import Simulation, load_case
 from sphfem.coupling.step import solid_segments
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-# name: (case file, overrides)
+# name: (case file, overrides); the baffle's tank as tall as the fluid-only one (0.20 m; the
+# example's is 0.30 m so that 5 s of sloshing stay inside), so that the two differ by the
+# baffle alone (a taller tank has more cells to sort and to bin the blockers into)
+SAME_TANK = {"tank": {"height": 0.20}}
 CASES = {
     "headline_tank": ("headline_tank", {}),
-    "headline_baffle": ("headline_baffle", {"coupling": {"method": "contact"}}),
+    "headline_baffle": ("headline_baffle", {"coupling": {"method": "contact"}} | SAME_TANK),
     "headline_baffle_wall_particles": (
         "headline_baffle",
-        {"coupling": {"method": "wall_particles"}},
+        {"coupling": {"method": "wall_particles"}} | SAME_TANK,
     ),
 }
 
@@ -55,7 +58,7 @@ def run_steps(sim, state, n, timings):
         t0 = time.perf_counter()
         fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
         t1 = time.perf_counter()
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
+        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc), fld)
         t2 = time.perf_counter()
         timings["fluid"] += t1 - t0
         timings["advance"] += t2 - t1

@@ -38,3 +38,53 @@ def test_a_blocking_wall_separates_the_two_halves_exactly():
     _, (_, drho_open, _) = rates(tank_case(), vel)
     next_to_wall = left & (pos[:, 0] > 0.14)
     assert np.all(drho_open[next_to_wall] > drho[next_to_wall])  # compression across the line
+
+
+def summation_density(scheme, fld, blockers):
+    """sum_j m_j W_ij of each fluid particle over the pairs the rates use (neighbours and
+    ghosts within 2h whose line of sight crosses no blocker or mirrored blocker); by
+    all pairs, in NumPy."""
+    from sphfem.fluid.kernel import kernel_values
+
+    h = scheme.p.h
+    seg = scheme._with_mirror_images(blockers)
+    fluid = np.nonzero(fld.order < fld.n_fluid)[0]
+    d = fld.pos[fluid, None, :] - fld.pos[None, :, :]
+    r = np.linalg.norm(d, axis=2)
+    near = (r < 2 * h) & (r > 0)
+    a, b = np.nonzero(near)
+    p, q = fld.pos[fluid[a]], fld.pos[b]
+    cut = np.zeros(len(a), dtype=bool)
+    for ax, ay, bx, by in seg:
+        cut |= [segments_cross(*pp, *qq, ax, ay, bx, by) for pp, qq in zip(p, q, strict=True)]
+    out = np.zeros(fld.n_fluid)
+    np.add.at(out, fld.order[fluid[a[~cut]]], fld.mass[b[~cut]] * kernel_values(r[near][~cut], h))
+    return out
+
+
+def test_a_displacement_changes_the_density_as_the_summation_density_changes():
+    """The density change the coupled step adds for particles the contact moved
+    (FluidScheme.displaced_density) is the first-order change of sum_j m_j W_ij over the
+    rates' pairs: displacing particles by 1e-9 m next to a blocking line at x = 0.15 (on
+    both sides), on the floor (with their ghosts) and in the corner, the density of every
+    particle changes as that sum does, to 1e-5 of the largest change; the mirror ghosts'
+    shares reach the particles they mirror."""
+    rng = np.random.default_rng(3)
+    sim = Simulation(tank_case())
+    st, scheme = sim.state, sim.scheme
+    wall = np.array([[0.15, 0.0, 0.15, 0.2]])
+    pos = st.pos
+    moved = np.nonzero(
+        ((np.abs(pos[:, 0] - 0.15) < 0.006) & (pos[:, 1] < 0.03))
+        | ((pos[:, 0] < 0.008) & (pos[:, 1] < 0.008))
+    )[0]
+    disp = rng.normal(0.0, 1e-9, (len(moved), 2))
+    after = pos.copy()
+    after[moved] += disp
+    fields = [scheme.field(x, st.vel, st.rho, st.mass) for x in (pos, after)]
+    expected = summation_density(scheme, fields[1], wall) - summation_density(
+        scheme, fields[0], wall
+    )
+    got = scheme.displaced_density(fields[0], moved, pos[moved], disp, wall)
+    assert len(moved) >= 8 and np.count_nonzero(expected) > 3 * len(moved)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5 * np.abs(expected).max())

@@ -67,6 +67,7 @@ class SolidBody:
         # particles left inside after the last step's contact, or gone through the solid
         # in it (indices into the fluid arrays of that step): must stay empty
         self.left_inside = np.zeros(0, dtype=np.int64)
+        self.corrected = np.zeros(0, dtype=np.int64)  # the particles its contact last moved
         self.went_through = np.zeros(0, dtype=np.int64)
         # the water's force through wall particles (coupling method wall_particles), at t
         self.fluid_load = np.zeros(self.structure.n_free)
@@ -194,6 +195,8 @@ class SolidBody:
     def arrays(self) -> dict[str, np.ndarray]:
         out = {f"{self.name}/{k}": getattr(self.state, k) for k in self.ARRAYS}
         out[f"{self.name}/energy0"] = np.array([self.energy0 or 0.0])
+        # the last step's invader count: the series row at the checkpoint's time reports it
+        out[f"{self.name}/invaders"] = np.array([self.invaders])
         return out | {f"{self.name}/{k}": getattr(self, k) for k in self.LEDGERS}
 
     def restore(self, arrays, t):
@@ -201,3 +204,5 @@ class SolidBody:
         for k in self.LEDGERS:
             setattr(self, k, np.array(arrays[f"{self.name}/{k}"]))
         self.energy0 = float(arrays[f"{self.name}/energy0"][0])
+        if f"{self.name}/invaders" in arrays:  # absent from older checkpoints
+            self.invaders = int(arrays[f"{self.name}/invaders"][0])
