@@ -28,10 +28,10 @@ def run_case(case):
     while state.t < case.end_time - 1e-12:
         kin = sim.motion.kinematics(state.t)
         t1 = time.perf_counter()
-        fld, vel_n, _, acc, drho, xsph = sim.fluid_rates(state, kin)
+        _, vel_n, _, acc, drho, xsph = sim.fluid_rates(state, kin)
         fluid += time.perf_counter() - t1
         dt = min(sim.time_step(vel_n, acc), case.end_time - state.t)
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, dt, fld)
+        state = sim.advance(state, kin, vel_n, acc, drho, xsph, dt)
     return time.perf_counter() - t0, fluid, state
 
 

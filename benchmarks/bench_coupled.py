@@ -58,7 +58,7 @@ def run_steps(sim, state, n, timings):
         t0 = time.perf_counter()
         fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
         t1 = time.perf_counter()
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc), fld)
+        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
         t2 = time.perf_counter()
         timings["fluid"] += t1 - t0
         timings["advance"] += t2 - t1

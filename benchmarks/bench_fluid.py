@@ -29,7 +29,7 @@ def steps(sim, state, n):
     for _ in range(n):
         kin = sim.motion.kinematics(state.t)
         fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc), fld)
+        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
     return state
 
 

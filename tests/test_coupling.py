@@ -18,21 +18,28 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(metho
     coupling: the water falls onto the plate and rings acoustically; averaged over
     0.5-1.5 s the mid-span deflection is within 5 % of thin-plate theory (6.8604e-5 m;
     the dry FE plate under the same load gives 7.0003e-5 m, its shear included) and
-    the water's force on the plate carries its weight within 5 %. No particle ends a
-    step inside the plate (the run would stop). Measured: contact -6.984e-5 m (+1.8 %),
-    force 100.2 % of the weight; wall particles -6.978e-5 m (+1.7 %), 100.1 %."""
+    the water's force on the plate carries its weight within 5 %, and the water has
+    settled: its mean kinetic energy is below 5e-4 of its weight times its half-height
+    (9.8 J/m; the acoustic ringing left). No particle ends a step inside the plate (the
+    run would stop). Measured: contact 6.984e-5 m (+1.8 %), force 100.2 % of the weight,
+    kinetic 1.8 J/m; wall particles 6.978e-5 m (+1.7 %), 100.1 %, 0.15 J/m. (A density
+    correction for the contact, tried and reverted, kept the means within 5 % while the
+    column rang at 150-250 J/m: the kinetic bound catches that.)"""
     case = load_case(EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}})
     s = Simulation(case).run().series
     late = s["t"] > 0.5
     w = -s["plate_uy_mid"][late].mean()
     force = -s["plate_contact_fy"][late].mean()
     weight = 1000.0 * 9.81 * 2.0 * 1.0
+    kinetic = s["kinetic"][late].mean()
     print(
         f"mid-span {w:.4e} m ({100 * (w / 6.8604e-5 - 1):.1f} %), "
-        f"contact {force:.0f} N/m ({100 * force / weight:.1f} % of the weight)"
+        f"contact {force:.0f} N/m ({100 * force / weight:.1f} % of the weight), "
+        f"kinetic {kinetic:.2f} J/m"
     )
     assert abs(w / 6.8604e-5 - 1) < 0.05
     assert abs(force / weight - 1) < 0.05
+    assert kinetic < 5e-4 * weight * 1.0  # half of the 2 m column
     if method == "contact":
         assert s["plate_invaders"].max() > 0  # the contact did the work
 

@@ -242,7 +242,8 @@ class Simulation:
         vel_n, rho_n = state.predicted()
         body = self.motion.uniform_body_force(kin, g)
         fld = self.scheme.field(state.pos, vel_n, rho_n, state.mass, body)
-        acc, drho, xsph = self.scheme.rates(fld, self.blockers())
+        blockers = np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
+        acc, drho, xsph = self.scheme.rates(fld, blockers)
         add_body_forces(acc, state.pos, vel_n, body[0], body[1], kin.omega, kin.alpha, pv[0], pv[1])
         for solid in self.solids:
             if solid.walls is not None:
@@ -290,33 +291,14 @@ class Simulation:
             wall_reflections=state.wall_reflections,
         )
 
-    def blockers(self):
-        """The solids' boundary segments now, (n, 4): SPH pairs may not see across them."""
-        return np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
-
-    def advance(self, state, kin, vel_n, acc, drho, xsph, dt, field=None) -> FluidState:
-        """From t_n to t_n + dt given the rates at t_n (and `field`, the particle field
-        they were taken on, if the caller has it): integrate, contact with the solids,
+    def advance(self, state, kin, vel_n, acc, drho, xsph, dt) -> FluidState:
+        """From t_n to t_n + dt given the rates at t_n: integrate, contact with the solids,
         bounce wall touches (after the contact: a correction off a solid's face that meets
         a wall may cross it by a hair), check, keep cell order."""
-        old = state
+        old_pos = state.pos
         state = self.integrate(state, acc, drho, xsph, dt, self.frame_power(state, kin, vel_n))
         if self.solids:
-            blockers = self.blockers()  # as the rates saw them, before the solids move
-            moved = self.couple(state, kin, dt, old.pos)
-            if len(moved):
-                # The continuity equation took each particle along vel_n dt; those the
-                # contact corrected went elsewhere (a particle held on a face did not move
-                # at all, while vel_n carried it into the face: counted as expansion away
-                # from its neighbours, that biased the face layer's density low, so it drew
-                # water in and piled up). Their densities and their neighbours' follow the
-                # displacement they made.
-                if field is None:
-                    field = self.scheme.field(old.pos, vel_n, old.rho, old.mass)
-                disp = state.pos[moved] - old.pos[moved] - vel_n[moved] * dt
-                state.rho += self.scheme.displaced_density(
-                    field, moved, old.pos[moved], disp, blockers
-                )
+            self.couple(state, kin, dt, old_pos)
         tank = self.case.tank
         state.wall_reflections += reflect_into_tank(
             state.pos,
@@ -333,11 +315,9 @@ class Simulation:
 
     def couple(self, state, kin, dt, old_pos):
         """Contact of each solid with the predicted particles; the solids advance too. A
-        particle left inside a solid, or whose step went through one, stops the run.
-        Returns the particles the contact moved."""
+        particle left inside a solid, or whose step went through one, stops the run."""
         kin_next = self.motion.kinematics(kin.t + dt)
         radius = self.case.h
-        moved = []
         for body in self.solids:
             # the particles that can touch it (the solid moves far less than radius a step)
             near = particles_near(body, state.pos, 2.0 * radius)
@@ -365,8 +345,6 @@ class Simulation:
                 if len(bad):
                     what = f"{what.format(body.name)} ({len(bad)} in all; the first)"
                     raise self.unstable_particle(state, int(bad[0]), what)
-            moved.append(body.corrected)
-        return np.unique(np.concatenate(moved))
 
     def advance_solids(self, kin, dt, step=-1):
         """Each solid from t to t + dt (the step numbered `step`) under gravity, frame
@@ -583,7 +561,7 @@ class Simulation:
                 if self.scheme is None:
                     self.advance_solids(kin, dt, state.step + 1)
                 if self.scheme is not None:
-                    state = self.advance(state, kin, vel_n, acc, drho, xsph, dt, fld)
+                    state = self.advance(state, kin, vel_n, acc, drho, xsph, dt)
                 else:
                     state = replace(state, t=state.t + dt, step=state.step + 1, dt_prev=dt)
 

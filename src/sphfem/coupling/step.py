@@ -34,8 +34,8 @@ def advance_coupled(
     tangential velocity. `near`: the particles in the solid's box grown by 2 radius
     (`particles_near`), if the caller has them; only those can touch it.
 
-    Returns the number of invaders (their indices: body.corrected). The body's ledgers
-    gather the contact impulse and the work of the contact and of the loads."""
+    Returns the number of invaders. The body's ledgers gather the contact impulse and the
+    work of the contact and of the loads."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     if body.structure.n_free == 0:
@@ -78,7 +78,6 @@ def advance_coupled(
     part = near[part]
     pos[part] += du_particles
     vel[part] += du_particles / dt
-    body.corrected = part
     u0 = body.state.u
     body.state = wilson.finish(body.state, dt, du_structure)
     # the last check saw the final configuration, unless equilibrium iterations moved it
@@ -189,7 +188,6 @@ def touch_rigid(body, dt, pos, vel, mass, radius, no_slip=False, near=None):
         du -= dt * tangent * np.einsum("ij,ij->i", tangent, vel[part])[:, None]
     pos[part] += du
     vel[part] += du / dt
-    body.corrected = part
     body.left_inside = particles_inside(body, pos, radius, near)
     body.impulse_window[:2] -= (mass[part] / dt) @ du
     body.impulse_window[:2] += body.fluid_force * dt

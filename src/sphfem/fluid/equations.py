@@ -15,12 +15,6 @@ XSPH         dr_i/dt  = v_i + eps sum_j m_j/rhobar (v_j - v_i) W_ij
 A pair whose line of sight crosses a blocking segment (a thin solid, see
 `sphfem.fluid.blockers`) is skipped in all sums. Body forces (gravity, frame
 forces) are added by the caller.
-
-`displaced_density` is the continuity equation's change for particles moved
-after the rates were taken (the contact's correction, METHOD.md section 4): a
-displacement d_k of particle k changes rho_k by sum_j m_j d_k . grad_k W_kj and
-each neighbour's rho_j by m_k d_k . grad_k W_kj, the term m_j v_kj . grad W of the
-sum above with v_k dt replaced by d_k.
 """
 
 import math
@@ -104,10 +98,29 @@ def pair_rates(
                 r2 = dx * dx + dy * dy
                 if r2 >= r2max or r2 == 0.0:
                     continue
-                if b1 > b0 and pair_blocked(
-                    xi, yi, pos[m, 0], pos[m, 1], blk_seg, blk_list, b0, b1
-                ):
-                    continue
+                if b1 > b0:
+                    blocked = False
+                    # the pair's box, to pass over segments clear of it cheaply
+                    pxlo, pxhi = min(xi, pos[m, 0]), max(xi, pos[m, 0])
+                    pylo, pyhi = min(yi, pos[m, 1]), max(yi, pos[m, 1])
+                    for q in range(b0, b1):
+                        sg = blk_list[q]
+                        if segment_clear_of_box(blk_seg, sg, pxlo, pxhi, pylo, pyhi):
+                            continue
+                        if segments_cross(
+                            xi,
+                            yi,
+                            pos[m, 0],
+                            pos[m, 1],
+                            blk_seg[sg, 0],
+                            blk_seg[sg, 1],
+                            blk_seg[sg, 2],
+                            blk_seg[sg, 3],
+                        ):
+                            blocked = True
+                            break
+                    if blocked:
+                        continue
                 r = math.sqrt(r2)
                 f = kernel_dwdr(r, h) / r  # grad_i W = f * r_ij
                 du = ui - vel[m, 0]
@@ -137,77 +150,6 @@ def pair_rates(
         drho[i] = dr
         xsph[i, 0] = eps_xsph * sx
         xsph[i, 1] = eps_xsph * sy
-
-
-@njit(cache=True, inline="always")
-def pair_blocked(xi, yi, xj, yj, blk_seg, blk_list, b0, b1):
-    """Does the line of sight i-j cross one of the blocking segments blk_list[b0:b1]?"""
-    # the pair's box, to pass over segments clear of it cheaply
-    pxlo, pxhi = min(xi, xj), max(xi, xj)
-    pylo, pyhi = min(yi, yj), max(yi, yj)
-    for q in range(b0, b1):
-        sg = blk_list[q]
-        if segment_clear_of_box(blk_seg, sg, pxlo, pxhi, pylo, pyhi):
-            continue
-        if segments_cross(
-            xi, yi, xj, yj, blk_seg[sg, 0], blk_seg[sg, 1], blk_seg[sg, 2], blk_seg[sg, 3]
-        ):
-            return True
-    return False
-
-
-@njit(cache=True)
-def displaced_density(
-    pos, mass, order, n_fluid, ghost_source, cell_start, x0, y0, cell_size, nx, ny, reach,
-    h, blk_seg, blk_list, blk_start, moved, moved_pos, disp,
-):  # fmt: skip
-    """Density change (n_fluid,) of the fluid particles when the fluid particles `moved`
-    (original indices, no repeats, at moved_pos in the field) are displaced by disp
-    (k, 2) from the field's sorted positions `pos`; the pairs are those of pair_rates.
-    A ghost neighbour's share goes to the particle it mirrors: by the mirror's symmetry,
-    that particle's pair with the moved particle's ghost carries the same term. One
-    thread: the moved particles are few and their neighbours overlap."""
-    out = np.zeros(n_fluid)
-    r2max = 4.0 * h * h
-    for q in range(moved.shape[0]):
-        i = moved[q]
-        ddx, ddy = disp[q, 0], disp[q, 1]
-        k = sorted_index(i, moved_pos[q, 0], moved_pos[q, 1], order, cell_start, x0, y0,
-                         cell_size, nx, ny)  # fmt: skip
-        xi, yi = pos[k, 0], pos[k, 1]
-        jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
-        hx, hy = cell_of(xi, yi, x0, y0, cell_size, nx, ny)
-        b0, b1 = blk_start[hy * nx + hx], blk_start[hy * nx + hx + 1]
-        for jy in range(jy0, jy1 + 1):
-            for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
-                if m == k:
-                    continue
-                dx = xi - pos[m, 0]
-                dy = yi - pos[m, 1]
-                r2 = dx * dx + dy * dy
-                if r2 >= r2max or r2 == 0.0:
-                    continue
-                if b1 > b0 and pair_blocked(
-                    xi, yi, pos[m, 0], pos[m, 1], blk_seg, blk_list, b0, b1
-                ):
-                    continue
-                r = math.sqrt(r2)
-                g = kernel_dwdr(r, h) / r * (ddx * dx + ddy * dy)  # d_k . grad_k W_km
-                j = order[m]
-                out[i] += mass[m] * g
-                out[j if j < n_fluid else ghost_source[j - n_fluid]] += mass[k] * g
-    return out
-
-
-@njit(cache=True)
-def sorted_index(i, x, y, order, cell_start, x0, y0, cell_size, nx, ny):
-    """Where particle i, at (x, y), sits in the cell order (-1 if not in its cell)."""
-    cx, cy = cell_of(x, y, x0, y0, cell_size, nx, ny)
-    c = cy * nx + cx
-    for m in range(cell_start[c], cell_start[c + 1]):
-        if order[m] == i:
-            return m
-    return -1
 
 
 def allocate_rates(n):

@@ -12,7 +12,7 @@ from numba import njit, prange
 
 from sphfem.fluid.blockers import bin_blockers, no_blockers
 from sphfem.fluid.eos import GAMMA
-from sphfem.fluid.equations import allocate_rates, displaced_density, pair_rates
+from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
 from sphfem.fluid.neighbours import CellGrid, sort_into_cells
 from sphfem.fluid.probes import pressure_at, surface_at
@@ -50,8 +50,6 @@ class ParticleField:
     cell_start: np.ndarray
     n_fluid: int
     n_ghost: int
-    ghost_source: np.ndarray  # the fluid particle each ghost mirrors
-    blockers: tuple | None = None  # the binned blocking segments `rates` used on it
 
     @property
     def volume(self):
@@ -178,7 +176,6 @@ class FluidScheme:
             cell_start=cell_start,
             n_fluid=len(pos),
             n_ghost=len(gpos),
-            ghost_source=src,
         )
 
     def cell_order(self, pos):
@@ -191,8 +188,11 @@ class FluidScheme:
         excluded. `blockers`: (n, 4) segments (ax, ay, bx, by) no pair may see across."""
         p, g = self.p, self.grid
         acc, drho, xsph = allocate_rates(f.n_fluid)
-        f.blockers = self._binned_blockers(blockers)
-        blk_seg, blk_list, blk_start = f.blockers
+        if blockers is None or len(blockers) == 0:
+            blk_seg, blk_list, blk_start = self._no_blockers
+        else:
+            blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
+            blk_list, blk_start = bin_blockers(blk_seg, *g.search)
         pair_rates(
             f.pos,
             f.vel,
@@ -219,27 +219,6 @@ class FluidScheme:
             xsph,
         )
         return acc, drho, xsph
-
-    def displaced_density(self, f: ParticleField, moved, at, disp, blockers=None):
-        """The density change of the fluid particles (n_fluid,) when the particles
-        `moved` (indices, no repeats; at `at` (k, 2) in the field) are displaced by disp
-        (k, 2), over the pairs of the rates taken on `f` (with the blockers they used;
-        `blockers` for a field no rates were taken on; see equations.displaced_density)."""
-        g = self.grid
-        binned = f.blockers if f.blockers is not None else self._binned_blockers(blockers)
-        return displaced_density(
-            f.pos, f.mass, f.order, f.n_fluid, f.ghost_source, f.cell_start, *g.search,
-            self.p.h, *binned, np.asarray(moved, dtype=np.int64),
-            np.asarray(at, dtype=float).reshape(-1, 2),
-            np.asarray(disp, dtype=float).reshape(-1, 2),
-        )  # fmt: skip
-
-    def _binned_blockers(self, blockers):
-        """(segments with their mirror images, cell list, start) of `blockers`."""
-        if blockers is None or len(blockers) == 0:
-            return self._no_blockers
-        blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
-        return (blk_seg, *bin_blockers(blk_seg, *self.grid.search))
 
     def _with_mirror_images(self, seg):
         """Blocking segments and their images across the tank walls: a ghost particle is

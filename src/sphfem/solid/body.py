@@ -67,7 +67,6 @@ class SolidBody:
         # particles left inside after the last step's contact, or gone through the solid
         # in it (indices into the fluid arrays of that step): must stay empty
         self.left_inside = np.zeros(0, dtype=np.int64)
-        self.corrected = np.zeros(0, dtype=np.int64)  # the particles its contact last moved
         self.went_through = np.zeros(0, dtype=np.int64)
         # the water's force through wall particles (coupling method wall_particles), at t
         self.fluid_load = np.zeros(self.structure.n_free)
