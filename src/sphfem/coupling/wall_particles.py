@@ -34,7 +34,7 @@ from numba import njit, prange
 
 from sphfem.fluid.eos import density_from_pressure, tait_pressure
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
-from sphfem.fluid.neighbours import sort_into_cells
+from sphfem.fluid.neighbours import sort_into_cells, stencil
 from sphfem.geometry import points_in_box
 
 
@@ -129,7 +129,8 @@ def in_front(px, py, anchor, normal, b):
 def reach_cells(points, others, h):
     """Cells of side 2h over the box of both (non-empty) point sets, `points` sorted
     into them: (order, cell_start, x0, y0, nx, ny). Every point of `points` within 2h of
-    a point of `others` lies in the 3 x 3 cells around that point's cell."""
+    a point of `others` lies in the 3 x 3 cells around that point's cell (its stencil of
+    reach 1)."""
     size = 2.0 * h
     x0 = min(points[:, 0].min(), others[:, 0].min())
     y0 = min(points[:, 1].min(), others[:, 1].min())
@@ -139,15 +140,6 @@ def reach_cells(points, others, h):
     ny = int((y1 - y0) / size) + 1
     order, start = sort_into_cells(points, x0, y0, size, nx, ny)
     return order, start, x0, y0, nx, ny
-
-
-@njit(cache=True, inline="always")
-def cell_rows(x, y, x0, y0, size, nx, ny):
-    """(first row, last row, first column, last column) of the 3 x 3 cells around the
-    cell of (x, y), clipped to the grid."""
-    cx = min(max(int((x - x0) / size), 0), nx - 1)
-    cy = min(max(int((y - y0) / size), 0), ny - 1)
-    return max(cy - 1, 0), min(cy + 1, ny - 1), max(cx - 1, 0), min(cx + 1, nx - 1)
 
 
 @njit(cache=True, parallel=True)
@@ -164,7 +156,7 @@ def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h):
         sp = 0.0
         srx = 0.0
         sry = 0.0
-        jy0, jy1, jx0, jx1 = cell_rows(wpos[b, 0], wpos[b, 1], x0, y0, 2.0 * h, nx, ny)
+        jx0, jx1, jy0, jy1 = stencil(wpos[b, 0], wpos[b, 1], x0, y0, 2.0 * h, nx, ny, 1)
         for jy in range(jy0, jy1 + 1):
             for m in range(start[jy * nx + jx0], start[jy * nx + jx1 + 1]):
                 f = order[m]
@@ -234,7 +226,7 @@ def wall_rates(
     size = 2.0 * h
     w_order, w_start, x0, y0, nx, ny = reach_cells(wpos, fpos, h)
     for f in prange(nf):
-        jy0, jy1, jx0, jx1 = cell_rows(fpos[f, 0], fpos[f, 1], x0, y0, size, nx, ny)
+        jx0, jx1, jy0, jy1 = stencil(fpos[f, 0], fpos[f, 1], x0, y0, size, nx, ny, 1)
         for jy in range(jy0, jy1 + 1):
             for m in range(w_start[jy * nx + jx0], w_start[jy * nx + jx1 + 1]):
                 near, coef, cont, dx, dy = water_wall_terms(
@@ -249,7 +241,7 @@ def wall_rates(
     for b in prange(nw):
         fx = 0.0
         fy = 0.0
-        jy0, jy1, jx0, jx1 = cell_rows(wpos[b, 0], wpos[b, 1], x0, y0, size, nx, ny)
+        jx0, jx1, jy0, jy1 = stencil(wpos[b, 0], wpos[b, 1], x0, y0, size, nx, ny, 1)
         for jy in range(jy0, jy1 + 1):
             for m in range(f_start[jy * nx + jx0], f_start[jy * nx + jx1 + 1]):
                 f = f_order[m]
