@@ -23,8 +23,8 @@ The contact of METHOD.md section 4 is kept as the guard against penetration.
 The searches run on the water near the solid (its box grown by 2h), each particle
 looking at the other set's particles in the 3 x 3 cells of side 2h around it: a few
 hundred water particles against a few hundred wall particles, of which about a dozen
-are within reach of each (the direct loops over all pairs cost 0.3-0.4 ms a step in
-the paper's tank at dx = 1.5 mm).
+are within reach of each (the direct loops over all pairs cost twice as much in the
+paper's tank at dx = 1.5 mm: benchmarks/bench_wall_particles.py).
 """
 
 import math
