@@ -14,32 +14,45 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 @pytest.mark.parametrize("method", ["contact", "wall_particles"])
 def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(method):
-    """examples/hydrostatic_plate.toml (dx = 25 mm, 3,200 particles), with either
-    coupling: the water falls onto the plate and rings acoustically; averaged over
-    0.5-1.5 s the mid-span deflection is within 5 % of thin-plate theory (6.8604e-5 m;
-    the dry FE plate under the same load gives 7.0003e-5 m, its shear included) and
-    the water's force on the plate carries its weight within 5 %, and the water has
-    settled: its mean kinetic energy is below 5e-4 of its weight times its half-height
-    (9.8 J/m; the acoustic ringing left). No particle ends a step inside the plate (the
-    run would stop). Measured: contact 6.984e-5 m (+1.8 %), force 100.2 % of the weight,
-    kinetic 1.8 J/m; wall particles 6.978e-5 m (+1.7 %), 100.1 %, 0.15 J/m. (A density
-    correction for the contact, tried and reverted, kept the means within 5 % while the
-    column rang at 150-250 J/m: the kinetic bound catches that.)"""
-    case = load_case(EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}})
+    """examples/hydrostatic_plate.toml (dx = 25 mm, 3,200 particles) run 2 s, with either
+    coupling. With contact the water's particles rest on the plate's face, so the column
+    first falls dx/2 onto it (245 J/m) and rings acoustically; with wall particles it
+    stands on them from the start.
+    - Averaged over 1-2 s, the mid-span deflection is within 5 % of thin-plate theory
+      (6.8604e-5 m; the dry FE plate under the same load gives 7.0003e-5 m, its shear
+      included) and the water's force on the plate carries its weight within 5 %.
+    - The water never holds more energy (kinetic + potential + compressive) than it
+      started with, to 1 J/m: nothing but the plate does work on it.
+    - The settled column stays where it is: over 1-2 s its centre of mass (a least-squares
+      line through its potential energy over its weight) moves by less than 5 mm/s; the
+      acoustic ringing moves it by +-3.5 mm about that line.
+    No particle ends a step inside the plate (the run would stop). Measured: contact
+    +1.5 %, force 99.8 %, energy at most +0.12 J/m over the start, drift -1.5 mm/s; wall
+    particles +1.8 %, 100.2 %, +0.00 J/m, -0.65 mm/s. Before the contact force went into
+    the predictor's acceleration the contact column sank 17.9 mm/s (its face layer's
+    density drifting low); a density correction tried for that instead made the water
+    gain 670 J/m in 1.4 s on a rigid plate."""
+    case = load_case(
+        EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}, "end_time": 2.0}
+    )
     s = Simulation(case).run().series
-    late = s["t"] > 0.5
+    t = s["t"]
+    late = t >= 1.0
     w = -s["plate_uy_mid"][late].mean()
     force = -s["plate_contact_fy"][late].mean()
     weight = 1000.0 * 9.81 * 2.0 * 1.0
-    kinetic = s["kinetic"][late].mean()
+    water = s["kinetic"] + s["potential"] + s["compressive"]
+    gained = (water - water[0]).max()
+    rate = np.polyfit(t[late], s["potential"][late], 1)[0] / weight  # m/s
     print(
         f"mid-span {w:.4e} m ({100 * (w / 6.8604e-5 - 1):.1f} %), "
         f"contact {force:.0f} N/m ({100 * force / weight:.1f} % of the weight), "
-        f"kinetic {kinetic:.2f} J/m"
+        f"water energy at most {gained:+.2f} J/m over the start, drift {1e3 * rate:+.2f} mm/s"
     )
     assert abs(w / 6.8604e-5 - 1) < 0.05
     assert abs(force / weight - 1) < 0.05
-    assert kinetic < 5e-4 * weight * 1.0  # half of the 2 m column
+    assert gained < 1.0
+    assert abs(rate) < 5e-3
     if method == "contact":
         assert s["plate_invaders"].max() > 0  # the contact did the work
 
@@ -183,7 +196,7 @@ def test_the_energy_ledger_of_an_unforced_impact_only_loses_energy():
 def baffle_tank(clamp, young=1.0e11, nudge=0.0):
     d = tomllib.loads((EXAMPLES / "headline_baffle.toml").read_text())
     d |= {"end_time": 1.0, "output": {"series_interval": 0.005}}
-    d |= {"coupling": {"method": "contact"}}  # the paper's coupling (the example's is not)
+    d |= {"coupling": {"method": "contact"}}  # the paper's coupling, whatever the example says
     d["resolution"]["spacing"] = 0.005
     d["solids"][0] |= {"clamp": clamp}
     d["solids"][0]["material"]["young"] = young
@@ -198,12 +211,11 @@ def test_a_very_stiff_baffle_sloshes_like_a_rigid_one():
     fixed (clamp = "all": contact against an immobile obstacle, no structural solve).
     "Within the noise", measured here: the sloshing is chaotic, so the rigid run with
     every particle nudged by 1e-9 m already differs from itself (free surface at the
-    walls: 3.6 % and 1.9 % RMS of the signal); the stiff run's free surface differs from
-    the rigid one's by less than twice the larger of those (measured 4.7 %, 5.1 %).
+    walls: up to 8.3 % RMS of the signal); the stiff run's free surface differs from the
+    rigid one's by less than twice that (measured 3.5 %, 6.9 %).
     Wall pressures carry acoustic noise, so they are compared after a 0.05 s moving
     average, against that noise (RMS of the rigid run's pressure about its moving
-    average): the difference is below it (measured 0.24, 0.36, 0.58 of the noise; the
-    nudged rigid run 0.09-0.15)."""
+    average): the difference is below it (measured 0.20, 0.36, 0.40 of the noise)."""
     rigid, stiff = baffle_tank("all"), baffle_tank("start")
     nudged = baffle_tank("all", nudge=1e-9)
     assert np.abs(rigid["baffle_ux_tip"]).max() == 0.0 and rigid["baffle_invaders"].max() > 0
@@ -328,7 +340,7 @@ def test_a_particle_through_the_baffle_stops_the_run_saying_where():
         == 0
     )
     with pytest.raises(SimulationUnstable, match=r"went through solid baffle.*\(x, y\)"):
-        sim.couple(st, sim.motion.kinematics(0.0), 1e-5, old)
+        sim.couple(st, sim.motion.kinematics(0.0), 1e-5, old, 1e-5)
     s = Simulation(case).run().series
     assert np.all(s["baffle_through"] == 0)
 
@@ -349,7 +361,7 @@ def test_a_solid_moving_farther_than_h_in_one_step_stops_the_run():
     # every free node thrown at 100 m/s (x and y): 1e-2 m in the step, beyond h = 6.65e-3 m
     body.state = replace(body.state, v=np.full_like(body.state.v, 100.0))
     with pytest.raises(SimulationUnstable, match=r"solid baffle moved 0\.01\d* m in one step"):
-        sim.couple(st, sim.motion.kinematics(0.0), dt, st.pos.copy())
+        sim.couple(st, sim.motion.kinematics(0.0), dt, st.pos.copy(), dt)
     # a normal step of the same case moves it by far less and passes the check
     sim = Simulation(case)
-    sim.couple(sim.state, sim.motion.kinematics(0.0), dt, sim.state.pos.copy())
+    sim.couple(sim.state, sim.motion.kinematics(0.0), dt, sim.state.pos.copy(), dt)

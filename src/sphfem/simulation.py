@@ -295,10 +295,11 @@ class Simulation:
         """From t_n to t_n + dt given the rates at t_n: integrate, contact with the solids,
         bounce wall touches (after the contact: a correction off a solid's face that meets
         a wall may cross it by a hair), check, keep cell order."""
-        old_pos = state.pos
+        old_pos, kick = state.pos, 0.5 * (state.dt_prev + dt)
         state = self.integrate(state, acc, drho, xsph, dt, self.frame_power(state, kin, vel_n))
         if self.solids:
-            self.couple(state, kin, dt, old_pos)
+            state.acc_prev = state.acc_prev.copy()  # the caller's acc stays as it was
+            self.couple(state, kin, dt, old_pos, kick)
         tank = self.case.tank
         state.wall_reflections += reflect_into_tank(
             state.pos,
@@ -313,15 +314,17 @@ class Simulation:
             state = state.reordered(self.scheme.cell_order(state.pos))
         return state
 
-    def couple(self, state, kin, dt, old_pos):
+    def couple(self, state, kin, dt, old_pos, kick):
         """Contact of each solid with the predicted particles; the solids advance too. A
-        particle left inside a solid, or whose step went through one, stops the run."""
+        particle left inside a solid, or whose step went through one, stops the run.
+        `kick`: the step's velocity kick v^{n+1/2} = v^{n-1/2} + kick a^n."""
         kin_next = self.motion.kinematics(kin.t + dt)
         radius = self.case.h
         for body in self.solids:
             # the particles that can touch it (the solid moves far less than radius a step)
             near = particles_near(body, state.pos, 2.0 * radius)
             x_before = body.mesh.nodes + body.displacement()
+            vel_before = state.vel[near]
             body.invaders = advance_coupled(
                 body,
                 self.motion,
@@ -336,6 +339,13 @@ class Simulation:
                 no_slip=self.case.coupling.contact == "no_slip",
                 near=near,
             )
+            # The contact force is a term of the particles' momentum equation (METHOD.md
+            # section 4), so it belongs in a^n, from which the next step predicts
+            # v^{n+1} = v^{n+1/2} + a^n dt/2 for the rates. Left out, a particle held on a
+            # face is predicted moving into it at a^n dt/2 every step: the continuity
+            # equation counts that as expansion away from its neighbours, the face layer's
+            # density drifts low, draws water in, and the water piles up and blows up.
+            state.acc_prev[near] += (state.vel[near] - vel_before) / kick
             self.check_solid(body, state.step, state.t, x_before)
             body.went_through = particles_through(body, old_pos, state.pos, radius, near)
             for bad, what in (
