@@ -135,9 +135,11 @@ def test_forced_sway_below_resonance_matches_linear_theory():
 
     The response at both walls, fitted at the forcing frequency over the last
     three periods, must match linear theory within 10 % in amplitude and be in
-    phase with it. Theory: 3.74 mm. Measured at dx = 5 mm, c0 = 10 m/s: -7.1 %
-    (left), -7.0 % (right). The deficit grows with the artificial viscosity
-    (alpha c0 h): -2.8 % with alpha = 0.02, -9.3 % with c0 = 20 m/s.
+    phase with it. Theory: 3.74 mm. Measured at dx = 5 mm, c0 = 10 m/s: -9.3 %
+    (left), -8.9 % (right); runs with every particle nudged by +-1e-9 m give -8.6 to
+    -9.8 %. (An earlier version measured -7.1 %, -7.0 %.) The deficit grows with the
+    artificial viscosity (alpha c0 h): -2.8 % with alpha = 0.02, -9.3 % with c0 = 20 m/s
+    (measured then).
     """
     f, A = 0.7, 0.01
     period = 1 / f
