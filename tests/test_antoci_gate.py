@@ -22,8 +22,8 @@ def gate_run():
 
 def test_the_gate_opens_as_in_the_experiment(gate_run):
     """While inertia dominates (t <= 0.09 s) the free end's horizontal displacement is
-    within 2.5 mm of the measured one (digitised to about +-1 mm; measured: +1.4 mm at
-    0.044 s, -0.4 mm at 0.084 s)."""
+    within 2.5 mm of the measured one (digitised to about +-1 mm; measured: +0.3, +1.6,
+    -0.1 mm at the three measured times)."""
     s = gate_run.series
     te, ue = read_reference(DATA / "antoci2007_exp_tip_x.dat")
     early = te <= 0.09
@@ -35,7 +35,8 @@ def test_the_gate_opens_as_in_the_experiment(gate_run):
 def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
     """Late (0.35-0.4 s) the column drains slowly: the mean contact force on the gate
     equals the hydrostatic force of the upstream water level on the gate's height span
-    within 15 % (measured +6 %; at 0.2 and 0.3 s: +10 %, -6 %)."""
+    within 15 % (measured +5 %, 44.7 against 42.5 N/m; an earlier version measured +10 %
+    and -6 % at 0.2 and 0.3 s)."""
     s, st = gate_run.series, gate_run.state
     upstream = (st.pos[:, 0] > 0.02) & (st.pos[:, 0] < 0.06)
     level = st.pos[upstream, 1].max() + 0.5 * 0.0025  # the top particles' half spacing
