@@ -3,14 +3,20 @@
 Times `--steps` steps of examples/headline_tank.toml (fluid only) and of
 examples/headline_baffle.toml (fluid + baffle, coupled; by contact, and by wall
 particles + contact), each from its own state developed for `--settle`
-simulated seconds, the cases taking turns, best of `--repeats`, with the given
-thread count; prints wall ms per step, wall seconds per simulated second, the
+simulated seconds (with all threads; the timing uses `--threads`), the cases taking
+turns, best of `--repeats`; prints wall ms per step, wall seconds per simulated second, the
 share of the step in the fluid rates (blocked pairs and wall-particle terms
 included), in the solid (Wilson-theta: assembly, factorisation, solves, update)
 and in the contact and the rest (integration, walls, checks), and the couplings'
 overheads over the fluid-only tank; the last line is the paper's coupling's.
 
-    python benchmarks/bench_coupled.py [--settle 0.1] [--steps 200] [--threads 2]
+    python benchmarks/bench_coupled.py [--settle 1.0] [--steps 200] [--threads 2]
+
+The default settle, 1 s (2.4 forcing cycles), times the sloshing flow. Over the first
+0.1 s the fluid-only tank's particles are still on their lattice, whose regular pairs
+the neighbour loop's branches predict: its fluid rates then cost 3.8 ms a step with 1
+thread against 5.2 ms at 1 s, while the baffle's tank is disordered near the baffle from
+the start, and the coupling's overhead measured 46 % there against 28 % at 1 s.
 """
 
 import argparse
@@ -114,16 +120,16 @@ def blocker_cost(sim, state, repeats):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--settle", type=float, default=0.1)
+    ap.add_argument("--settle", type=float, default=1.0)
     ap.add_argument("--steps", type=int, default=200)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    numba.set_num_threads(args.threads)
     runs = {
         name: developed(load_case(EXAMPLES / f"{file}.toml", extra), args.settle)
         for name, (file, extra) in CASES.items()
     }
+    numba.set_num_threads(args.threads)
     snapshots = {name: solid_snapshot(sim) for name, (sim, _) in runs.items()}
     # the two cases take turns, so that a slow spell of this shared machine hits both
     best = {}

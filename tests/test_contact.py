@@ -276,6 +276,8 @@ def test_tunnelled_steps_are_those_crossing_two_faces_that_share_no_node(seed, a
         want.append(any(not (a & b) for i, a in enumerate(nodes) for b in nodes[:i]))
     assert got.tolist() == want
     assert any(want)  # the draw includes steps through the plate
+    some = np.nonzero(rng.random(n) < 0.5)[0]  # the same test on a subset, by index
+    assert tunnelled(old, new, x, mesh.boundary, 0.002, some).tolist() == got[some].tolist()
 
 
 def test_contact_passes_settle_where_the_latest_invaders_alone_would_cycle():

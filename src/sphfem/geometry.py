@@ -46,6 +46,30 @@ def segment_ends(x, seg):
 
 
 @njit(cache=True)
+def first_bad_node(x, x_before, length, height, lid, tol, reach):
+    """The first check that a solid's nodes x (n, 2) fail, and the node: (1, k) a
+    coordinate not finite, (2, k) outside the tank [0, length] x [0, height] (no top
+    without a lid) by more than tol, (3, k) farther than `reach` from x_before (the node
+    that moved farthest); (0, -1) if none. One pass, where the NumPy checks took tens of
+    microseconds a step."""
+    n = x.shape[0]
+    for k in range(n):
+        if not (np.isfinite(x[k, 0]) and np.isfinite(x[k, 1])):
+            return 1, k
+    for k in range(n):
+        if x[k, 0] < -tol or x[k, 0] > length + tol or x[k, 1] < -tol:
+            return 2, k
+        if lid and x[k, 1] > height + tol:
+            return 2, k
+    far, far_k = reach * reach, -1
+    for k in range(n):
+        d2 = (x[k, 0] - x_before[k, 0]) ** 2 + (x[k, 1] - x_before[k, 1]) ** 2
+        if d2 > far:
+            far, far_k = d2, k
+    return (3, far_k) if far_k >= 0 else (0, -1)
+
+
+@njit(cache=True)
 def points_in_box(pos, lo, hi):
     """Indices of the points of `pos` (n, 2) inside the box [lo, hi] (corners (2,))."""
     inside = np.empty(pos.shape[0], dtype=np.int64)

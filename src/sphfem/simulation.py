@@ -33,6 +33,7 @@ from sphfem.fluid.eos import compressive_energy, density_from_pressure
 from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
 from sphfem.fluid.solver import FluidParameters, FluidScheme
 from sphfem.fluid.walls import first_outside, reflect_into_tank
+from sphfem.geometry import first_bad_node
 from sphfem.motion import (
     HarmonicSignal,
     RecordSignal,
@@ -224,7 +225,7 @@ class Simulation:
             for body in self.solids:
                 body.walls = WallParticles(
                     body.mesh.nodes,
-                    body.mesh.boundary[body.contact_faces],
+                    body.faces,
                     body.spec.thickness,
                     case.resolution.spacing,
                     case.h,
@@ -324,7 +325,12 @@ class Simulation:
             # the particles that can touch it (the solid moves far less than radius a step)
             near = particles_near(body, state.pos, 2.0 * radius)
             x_before = body.mesh.nodes + body.displacement()
-            vel_before = state.vel[near]
+            # The contact force is a term of the particles' momentum equation (METHOD.md
+            # section 4), so it belongs in a^n (acc), from which the next step predicts
+            # v^{n+1} = v^{n+1/2} + a^n dt/2 for the rates. Left out, a particle held on a
+            # face is predicted moving into it at a^n dt/2 every step: the continuity
+            # equation counts that as expansion away from its neighbours, the face layer's
+            # density drifts low, draws water in, and the water piles up and blows up.
             body.invaders = advance_coupled(
                 body,
                 self.motion,
@@ -338,14 +344,9 @@ class Simulation:
                 radius,
                 no_slip=self.case.coupling.contact == "no_slip",
                 near=near,
+                acc=state.acc_prev,
+                kick=kick,
             )
-            # The contact force is a term of the particles' momentum equation (METHOD.md
-            # section 4), so it belongs in a^n, from which the next step predicts
-            # v^{n+1} = v^{n+1/2} + a^n dt/2 for the rates. Left out, a particle held on a
-            # face is predicted moving into it at a^n dt/2 every step: the continuity
-            # equation counts that as expansion away from its neighbours, the face layer's
-            # density drifts low, draws water in, and the water piles up and blows up.
-            state.acc_prev[near] += (state.vel[near] - vel_before) / kick
             self.check_solid(body, state.step, state.t, x_before)
             body.went_through = particles_through(body, old_pos, state.pos, radius, near)
             for bad, what in (
@@ -371,34 +372,34 @@ class Simulation:
         step: the contact only sees particles up to h inside the surface, so such a
         step may carry the surface past water unseen."""
         x = body.mesh.nodes + body.displacement()
+        tank = self.case.tank
+        tol = 1e-9 * max(tank.length, tank.height)
+        if x_before is None:  # no step to check (a solid-only case has no h)
+            x_before, reach = x, np.inf
+        else:
+            reach = self.case.h
+        failed, k = first_bad_node(x, x_before, tank.length, tank.height, tank.lid, tol, reach)
+        if failed == 0:
+            return
         where = f"unstable at step {step}, t = {t:.6g} s: solid {body.name}"
-        if not np.all(np.isfinite(x)):
+        if failed == 1:
             raise SimulationUnstable(
                 f"{where} has a NaN/inf displacement", step, t, -1, (np.nan,) * 2
             )
-        tank = self.case.tank
-        tol = 1e-9 * max(tank.length, tank.height)
-        outside = (x[:, 0] < -tol) | (x[:, 0] > tank.length + tol) | (x[:, 1] < -tol)
-        if tank.lid:
-            outside |= x[:, 1] > tank.height + tol
-        if outside.any():
-            k = int(np.argmax(outside))
+        if failed == 2:
             raise SimulationUnstable(
                 f"{where} left the tank: node {k} at (x, y) = ({x[k, 0]:.6g}, {x[k, 1]:.6g}) m "
                 "(solids have no contact with the tank's walls)",
                 step, t, -1, (float(x[k, 0]), float(x[k, 1])),
             )  # fmt: skip
-        if x_before is not None:
-            moved = np.linalg.norm(x - x_before, axis=1)
-            k = int(np.argmax(moved))
-            if moved[k] > self.case.h:
-                raise SimulationUnstable(
-                    f"{where} moved {moved[k]:.3g} m in one step at node {k}, (x, y) = "
-                    f"({x[k, 0]:.6g}, {x[k, 1]:.6g}) m: more than the contact's reach h = "
-                    f"{self.case.h:.3g} m, so its motion is not resolved (the structure went "
-                    "unstable; [solver] iterations or a stiffer solid may help)",
-                    step, t, -1, (float(x[k, 0]), float(x[k, 1])),
-                )  # fmt: skip
+        moved = float(np.hypot(*(x[k] - x_before[k])))
+        raise SimulationUnstable(
+            f"{where} moved {moved:.3g} m in one step at node {k}, (x, y) = "
+            f"({x[k, 0]:.6g}, {x[k, 1]:.6g}) m: more than the contact's reach h = "
+            f"{self.case.h:.3g} m, so its motion is not resolved (the structure went "
+            "unstable; [solver] iterations or a stiffer solid may help)",
+            step, t, -1, (float(x[k, 0]), float(x[k, 1])),
+        )  # fmt: skip
 
     def check(self, state: FluidState):
         L, H = self.case.tank.length, self.case.tank.height

@@ -2,8 +2,11 @@
 
 The boundary is a closed counter-clockwise chain of segments (F, S) of the
 solid's current nodes. Segments are binned into square cells of side
-`radius`; a particle only looks at the segments of the 3 x 3 cells around it,
-so the search costs O(particles near the solid), not particles x segments.
+`radius`, each listed in every cell within one cell of its bounding box; a
+particle looks only at its own cell's list, which holds every segment within
+radius of it, each once (visiting the 3 x 3 cells around it instead met most
+segments two or three times), so the search costs O(particles near the
+solid), not particles x segments.
 
 A particle is inside when it lies on the inner side of its nearest boundary
 feature: the nearest point c on the nearest segment, and the sign of
@@ -61,7 +64,7 @@ def find_invaders(pos, x, seg, radius, keep=None):
     nx = max(1, int((xmax - xmin) / radius) + 1)
     ny = max(1, int((ymax - ymin) / radius) + 1)
     seg_xy = segment_ends(x, seg)
-    seg_list, start = bin_segments(seg_xy, xmin, ymin, radius, nx, ny, 0)
+    seg_list, start = bin_segments(seg_xy, xmin, ymin, radius, nx, ny, 1)
     out_p, out_s, out_eta = [], [], []
     out_n, out_o = [], []
     for i in range(pos.shape[0]):
@@ -73,19 +76,16 @@ def find_invaders(pos, x, seg, radius, keep=None):
         best = -1
         best_d2 = radius * radius
         best_eta = 0.0
-        for j in range(max(cj - 1, 0), min(cj + 1, ny - 1) + 1):
-            for ii in range(max(ci - 1, 0), min(ci + 1, nx - 1) + 1):
-                c = j * nx + ii
-                for q in range(start[c], start[c + 1]):
-                    k = seg_list[q]
-                    ax, ay = x[seg[k, 0], 0], x[seg[k, 0], 1]
-                    bx, by = x[seg[k, 1], 0], x[seg[k, 1], 1]
-                    ex, ey = bx - ax, by - ay
-                    t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
-                    t = min(max(t, 0.0), 1.0)
-                    d2 = (ax + t * ex - px) ** 2 + (ay + t * ey - py) ** 2
-                    if d2 < best_d2 or (d2 == best_d2 and best >= 0 and k < best):
-                        best, best_d2, best_eta = k, d2, t
+        c = min(cj, ny - 1) * nx + min(ci, nx - 1)
+        for q in range(start[c], start[c + 1]):
+            k = seg_list[q]
+            ax, ay = seg_xy[k, 0], seg_xy[k, 1]
+            ex, ey = seg_xy[k, 2] - ax, seg_xy[k, 3] - ay
+            t = ((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey)
+            t = min(max(t, 0.0), 1.0)
+            d2 = (ax + t * ex - px) ** 2 + (ay + t * ey - py) ** 2
+            if d2 < best_d2 or (d2 == best_d2 and best >= 0 and k < best):
+                best, best_d2, best_eta = k, d2, t
         if best < 0:
             continue
         k = best
@@ -122,15 +122,17 @@ def find_invaders(pos, x, seg, radius, keep=None):
 
 
 @njit(cache=True)
-def tunnelled(old, new, x, seg, cell):
+def tunnelled(old, new, x, seg, cell, which=None):
     """True for the particles whose straight step old -> new crosses two boundary
     segments that share no node: they went through the solid (in by one face, out by
     another). Crossing two neighbouring segments is a cut across a corner, which a
     particle sliding round it may make, and does not count. old, new: (n, 2); x[seg]
     the boundary as it is now. The segments are binned in square cells of side `cell`
-    (a step is usually far shorter), and a step tries those of the cells its box meets."""
+    (a step is usually far shorter), and a step tries those of the cells its box meets.
+    `which`: indices of the particles to test (the result is then one per index)."""
     n_seg = seg.shape[0]
-    out = np.zeros(old.shape[0], dtype=np.bool_)
+    n_test = old.shape[0] if which is None else which.shape[0]
+    out = np.zeros(n_test, dtype=np.bool_)
     if n_seg == 0:
         return out
     seg_xy = segment_ends(x, seg)
@@ -139,7 +141,8 @@ def tunnelled(old, new, x, seg, cell):
     ny = int((x[:, 1].max() - ymin) / cell) + 1
     seg_list, start = bin_segments(seg_xy, xmin, ymin, cell, nx, ny, 0)
     crossed = np.empty(seg_list.shape[0], dtype=np.int64)
-    for i in range(old.shape[0]):
+    for r in range(n_test):
+        i = r if which is None else which[r]
         lox, hix = min(old[i, 0], new[i, 0]), max(old[i, 0], new[i, 0])
         loy, hiy = min(old[i, 1], new[i, 1]), max(old[i, 1], new[i, 1])
         i0, i1 = int(math.floor((lox - xmin) / cell)), int(math.floor((hix - xmin) / cell))
@@ -170,5 +173,5 @@ def tunnelled(old, new, x, seg, cell):
                     or seg[p, 1] == seg[q, 0]
                     or seg[p, 1] == seg[q, 1]
                 ):
-                    out[i] = True
+                    out[r] = True
     return out

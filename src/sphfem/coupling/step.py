@@ -7,6 +7,7 @@ t + dt. The contact impulses are equal and opposite (see solve.py).
 """
 
 import numpy as np
+from numba import njit
 
 from sphfem.coupling.contact import find_invaders, tunnelled
 from sphfem.coupling.passes import contact_passes
@@ -27,19 +28,21 @@ def solid_segments(body):
 
 def advance_coupled(
     body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, radius, no_slip=False,
-    near=None,
+    near=None, acc=None, kick=None,
 ):  # fmt: skip
     """Advance `body` by dt in contact with particles (pos, vel corrected in place).
     Frictionless contact, or with `no_slip` an invader also leaves with the surface's
     tangential velocity. `near`: the particles in the solid's box grown by 2 radius
-    (`particles_near`), if the caller has them; only those can touch it.
+    (`particles_near`), if the caller has them; only those can touch it. With `acc`
+    and `kick` (the leap-frog's v^{n+1/2} = v^{n-1/2} + kick a^n), the particles'
+    velocity change also goes into acc as the force it is (see Simulation.couple).
 
     Returns the number of invaders. The body's ledgers gather the contact impulse and the
     work of the contact and of the loads."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     if body.structure.n_free == 0:
-        return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near)
+        return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near, acc, kick)
     wilson = body.integrator
     # A particle's impulse m du_p/dt is half of its contact force (2m/dt^2) du_p times
     # dt. The solid takes that impulse as a hat-shaped load: rising over this step to
@@ -59,7 +62,7 @@ def advance_coupled(
     # set of invaders stops changing. Each solve constrains the solid's motion relative
     # to the configuration its invaders were found in.
     known = wilson.known_increment(body.state, dt)
-    faces = body.mesh.boundary[body.contact_faces]
+    faces = body.faces
     du_tau_free = factor.solve(rhs)
     # only particles near the solid can touch it: the searches below run on those
     x_now = body.mesh.nodes + body.displacement()
@@ -76,8 +79,7 @@ def advance_coupled(
             mass[near], dt, radius, no_slip,
         )  # fmt: skip
     part = near[part]
-    pos[part] += du_particles
-    vel[part] += du_particles / dt
+    apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
     u0 = body.state.u
     body.state = wilson.finish(body.state, dt, du_structure)
     # the last check saw the final configuration, unless equilibrium iterations moved it
@@ -170,15 +172,15 @@ def reference_passes(
     return part[touched], du_p, res.du_structure, res.structure_load, again[deep]
 
 
-def touch_rigid(body, dt, pos, vel, mass, radius, no_slip=False, near=None):
+def touch_rigid(body, dt, pos, vel, mass, radius, no_slip=False, near=None, acc=None, kick=None):
     """Contact with an immobile solid (every node clamped): with no structural unknowns
     the constraint rows decouple and each invader is moved along its normal onto the
     surface (the same aim as above), its half-step velocity by that over dt; with
-    `no_slip` its tangential velocity is also brought to rest. `near`: as in
-    advance_coupled."""
+    `no_slip` its tangential velocity is also brought to rest. `near`, `acc`, `kick`: as
+    in advance_coupled."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
-    faces = body.mesh.boundary[body.contact_faces]
+    faces = body.faces
     part, _, _, normal, invasion = find_invaders(pos[near], body.mesh.nodes, faces, radius)
     part = near[part]
     target = invasion + SURFACE_MARGIN * radius * normal
@@ -186,13 +188,33 @@ def touch_rigid(body, dt, pos, vel, mass, radius, no_slip=False, near=None):
     if no_slip:
         tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
         du -= dt * tangent * np.einsum("ij,ij->i", tangent, vel[part])[:, None]
-    pos[part] += du
-    vel[part] += du / dt
+    apply_corrections(pos, vel, acc, part, du, dt, kick)
     body.left_inside = particles_inside(body, pos, radius, near)
     body.impulse_window[:2] -= (mass[part] / dt) @ du
     body.impulse_window[:2] += body.fluid_force * dt
     body.impulse_window[2] += dt
     return len(part)
+
+
+@njit(cache=True)
+def _apply_corrections(pos, vel, acc, part, du, dt, kick, with_acc):
+    for q in range(part.shape[0]):
+        i = part[q]
+        for d in range(2):
+            pos[i, d] += du[q, d]
+            vel[i, d] += du[q, d] / dt
+            if with_acc:
+                acc[i, d] += du[q, d] / dt / kick
+
+
+def apply_corrections(pos, vel, acc, part, du, dt, kick):
+    """Particles `part` moved by du (k, 2) and their half-step velocities by du / dt,
+    in place; with acc (and kick), acc by du / (dt kick) too."""
+    with_acc = acc is not None
+    _apply_corrections(
+        pos, vel, acc if with_acc else vel, part, np.ascontiguousarray(du, dtype=float),
+        float(dt), float(kick) if with_acc else 1.0, with_acc,
+    )  # fmt: skip
 
 
 def particles_inside(body, pos, radius, near=None):
@@ -202,8 +224,7 @@ def particles_inside(body, pos, radius, near=None):
     aim usually covers)."""
     x = body.mesh.nodes + body.displacement()
     near = np.arange(len(pos)) if near is None else near
-    seg = body.mesh.boundary[body.contact_faces]
-    part, _, _, _, inv = find_invaders(pos[near], x, seg, radius)
+    part, _, _, _, inv = find_invaders(pos[near], x, body.faces, radius)
     return near[part[np.linalg.norm(inv, axis=1) > INSIDE_TOLERANCE * radius]]
 
 
@@ -220,5 +241,4 @@ def particles_through(body, old, new, radius, near=None):
     x = body.mesh.nodes + body.displacement()
     if near is None:
         near = particles_near(body, new, radius)
-    seg = body.mesh.boundary[body.contact_faces]
-    return near[tunnelled(old[near], new[near], x, seg, radius)]
+    return near[tunnelled(old, new, x, body.faces, radius, near)]

@@ -7,8 +7,16 @@ not the solid that owns them.
 
 Segments are listed per cell of the neighbour grid: cell c lists every segment
 whose bounding box meets the block of cells a particle in c searches, so a
-pair (i, j) with i in c can only be cut by a segment of c's list.
+pair (i, j) with i in c can only be cut by a segment of c's list. From those
+lists each particle near a solid gets its own: the segments within the search
+radius of it (about a third of its cell's), and its clearance d, the distance to
+the nearest segment. A segment that cuts the pair (i, j) has a point on the line
+of sight at d_i or more from i and d_j or more from j, so only pairs with
+d_i + d_j <= r_ij need the segment tests: in a layer of water along a face, the
+pairs of its first row and those that reach across.
 """
+
+import math
 
 import numpy as np
 from numba import njit
@@ -38,11 +46,57 @@ def segment_clear_of_box(seg, k, lox, hix, loy, hiy):
     )
 
 
+@njit(cache=True)
+def particle_blockers(pos, cell_start, seg, seg_list, seg_start, radius):
+    """Per point (sorted into cells, cell_start as the neighbour search has it): the
+    segments within `radius` of it, list[begin[k]:end[k]], and its clearance, the
+    distance to the nearest segment of its cell's list (inf where that list is empty).
+    A cell's list holds every segment within radius of its points, so the clearance is
+    exact below radius and at least radius above it, as the test d_i + d_j <= r_ij of
+    pairs shorter than radius needs."""
+    n = pos.shape[0]
+    clearance = np.full(n, np.inf)
+    begin = np.zeros(n, dtype=np.int64)
+    end = np.zeros(n, dtype=np.int64)
+    inv_len2 = np.empty(seg.shape[0])  # 1 / |b - a|^2: no division per distance
+    for s in range(seg.shape[0]):
+        e2 = (seg[s, 2] - seg[s, 0]) ** 2 + (seg[s, 3] - seg[s, 1]) ** 2
+        inv_len2[s] = 1.0 / e2 if e2 > 0.0 else 0.0
+    size = 0  # room for every listed segment of every point in a listed cell
+    for c in range(seg_start.shape[0] - 1):
+        size += (cell_start[c + 1] - cell_start[c]) * (seg_start[c + 1] - seg_start[c])
+    near = np.empty(size, dtype=np.int64)
+    r2 = radius * radius
+    m = 0
+    for c in range(seg_start.shape[0] - 1):
+        if seg_start[c + 1] == seg_start[c]:
+            continue
+        for k in range(cell_start[c], cell_start[c + 1]):
+            px, py = pos[k, 0], pos[k, 1]
+            begin[k] = m
+            best = np.inf
+            for q in range(seg_start[c], seg_start[c + 1]):
+                s = seg_list[q]
+                ax, ay = seg[s, 0], seg[s, 1]
+                ex, ey = seg[s, 2] - ax, seg[s, 3] - ay
+                t = min(max(((px - ax) * ex + (py - ay) * ey) * inv_len2[s], 0.0), 1.0)
+                d2 = (ax + t * ex - px) ** 2 + (ay + t * ey - py) ** 2
+                best = min(best, d2)
+                if d2 < r2:
+                    near[m] = s
+                    m += 1
+            end[k] = m
+            clearance[k] = math.sqrt(best)
+    return begin, end, near, clearance
+
+
 def bin_blockers(seg, x0, y0, cell_size, nx, ny, reach):
     """Segments per cell of the neighbour grid (see the module docstring)."""
     return bin_segments(seg, x0, y0, cell_size, nx, ny, reach)
 
 
-def no_blockers(n_cells):
-    """The empty blocker set: no segment in any cell."""
-    return np.zeros((0, 4)), np.zeros(0, dtype=np.int64), np.zeros(n_cells + 1, dtype=np.int64)
+def no_blockers(n):
+    """The empty blocker set of n points: segments, per-point (begin, end, list),
+    clearance."""
+    zero = np.zeros(n, dtype=np.int64)
+    return np.zeros((0, 4)), zero, zero, np.zeros(0, dtype=np.int64), np.full(n, np.inf)

@@ -13,8 +13,9 @@ momentum     dv_i/dt  = -sum_j m_j (P_i/rho_i^2 + P_j/rho_j^2 + Pi_ij) grad_i W_
 XSPH         dr_i/dt  = v_i + eps sum_j m_j/rhobar (v_j - v_i) W_ij
 
 A pair whose line of sight crosses a blocking segment (a thin solid, see
-`sphfem.fluid.blockers`) is skipped in all sums. Body forces (gravity, frame
-forces) are added by the caller.
+`sphfem.fluid.blockers`) is skipped in all sums; a particle tries its own list
+of the segments within 2h, on the pairs whose clearances allow a crossing. Body
+forces (gravity, frame forces) are added by the caller.
 """
 
 import math
@@ -24,7 +25,7 @@ from numba import njit, prange
 
 from sphfem.fluid.blockers import segment_clear_of_box, segments_cross
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
-from sphfem.fluid.neighbours import cell_of, stencil
+from sphfem.fluid.neighbours import stencil
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -52,8 +53,10 @@ def pair_rates(
     eps_xsph,
     delta_coef,
     blk_seg,
+    blk_begin,
+    blk_end,
     blk_list,
-    blk_start,
+    clearance,
     acc,
     drho,
     xsph,
@@ -62,13 +65,16 @@ def pair_rates(
 
     The particle arrays (pos ... dyn) are in cell order; order[k] is the
     original index of sorted particle k, and original indices < n_fluid are
-    fluid particles, the rest ghosts. acc, drho and xsph are written at the
+    fluid particles, the rest ghosts. Sorted particle k may be cut off by the blocking
+    segments blk_list[blk_begin[k]:blk_end[k]] (rows of blk_seg); clearance[k] is
+    its distance to them (`blockers.particle_blockers`). acc, drho and xsph are written at the
     original fluid indices. Every particle gathers from its own neighbours,
     so the result does not depend on the thread count.
     """
     n = pos.shape[0]
     r2max = 4.0 * h * h
     eta2h2 = eta2 * h * h
+    touching = 1.0 + 1e-9  # so that a touching pair, d_i + d_j = r_ij, is tried
     for k in prange(n):
         i = order[k]
         if i >= n_fluid:
@@ -86,8 +92,8 @@ def pair_rates(
         sy = 0.0
         jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
         # blocking segments that could cut a pair of this particle (usually none)
-        hx, hy = cell_of(xi, yi, x0, y0, cell_size, nx, ny)
-        b0, b1 = blk_start[hy * nx + hx], blk_start[hy * nx + hx + 1]
+        b0, b1 = blk_begin[k], blk_end[k]
+        clear_i = clearance[k]
         for jy in range(jy0, jy1 + 1):
             # the cells of a stencil row are contiguous in cell order
             for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
@@ -98,7 +104,8 @@ def pair_rates(
                 r2 = dx * dx + dy * dy
                 if r2 >= r2max or r2 == 0.0:
                     continue
-                if b1 > b0:
+                # a segment cutting the pair is d_i from i and d_j from j along it
+                if b1 > b0 and clear_i + clearance[m] <= touching * math.sqrt(r2):
                     blocked = False
                     # the pair's box, to pass over segments clear of it cheaply
                     pxlo, pxhi = min(xi, pos[m, 0]), max(xi, pos[m, 0])

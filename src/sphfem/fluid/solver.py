@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from sphfem.fluid.blockers import bin_blockers, no_blockers
+from sphfem.fluid.blockers import bin_blockers, no_blockers, particle_blockers
 from sphfem.fluid.eos import GAMMA
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
@@ -136,7 +136,7 @@ class FluidScheme:
         self.grid = CellGrid.covering(
             -reach, -reach, params.tank_length + reach, params.tank_height + reach, reach
         )
-        self._no_blockers = no_blockers(self.grid.nx * self.grid.ny)
+        self._no_blockers = no_blockers(0)
 
     def field(self, pos, vel, rho, mass, body=(0.0, 0.0)) -> ParticleField:
         """Add the mirror ghosts and sort everything into cells.
@@ -189,10 +189,15 @@ class FluidScheme:
         p, g = self.p, self.grid
         acc, drho, xsph = allocate_rates(f.n_fluid)
         if blockers is None or len(blockers) == 0:
-            blk_seg, blk_list, blk_start = self._no_blockers
+            if len(self._no_blockers[4]) != len(f.pos):
+                self._no_blockers = no_blockers(len(f.pos))
+            blk_seg, blk_begin, blk_end, blk_list, clearance = self._no_blockers
         else:
             blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
-            blk_list, blk_start = bin_blockers(blk_seg, *g.search)
+            cell_list, cell_start = bin_blockers(blk_seg, *g.search)
+            blk_begin, blk_end, blk_list, clearance = particle_blockers(
+                f.pos, f.cell_start, blk_seg, cell_list, cell_start, SUPPORT * p.h
+            )
         pair_rates(
             f.pos,
             f.vel,
@@ -212,8 +217,10 @@ class FluidScheme:
             p.xsph,
             p.delta_sph * p.h * p.c0,
             blk_seg,
+            blk_begin,
+            blk_end,
             blk_list,
-            blk_start,
+            clearance,
             acc,
             drho,
             xsph,

@@ -88,6 +88,7 @@ class SolidBody:
         self.contact_faces = (
             np.arange(len(mesh.boundary)) if tank is None else faces_off_the_walls(mesh, tank)
         )
+        self.faces = np.ascontiguousarray(mesh.boundary[self.contact_faces])  # (n, 2) nodes
 
     def face_segments(self, face):
         """Boundary segment indices of a mesh face (the ring runs lower, end, upper, start)."""
