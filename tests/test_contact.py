@@ -49,6 +49,23 @@ def test_no_invaders_far_from_the_solid_and_none_on_its_surface():
     assert len(part) == 0
 
 
+def test_with_a_gap_the_points_outside_within_it_invade_along_the_outward_direction():
+    """A unit square, gap 0.5: a point 0.3 off a face is found with that face's normal
+    and invasion (0.3 inward), a point 0.4 off a corner diagonally with the radial
+    direction as its normal, and a point 0.6 off is not found; with no gap neither
+    outside point is."""
+    x = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    seg = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+    diag = 0.4 / np.sqrt(2.0)
+    pos = np.array([[0.5, 1.3], [1.0 + diag, 1.0 + diag], [0.5, 1.6], [0.5, 0.5]])
+    part, _, _, normal, invasion = find_invaders(pos, x, seg, 1.0, None, 0.5)
+    assert part.tolist() == [0, 1, 3]
+    assert np.allclose(normal[0], [0.0, 1.0]) and np.allclose(invasion[0], [0.0, -0.3])
+    assert np.allclose(normal[1], [np.sqrt(0.5), np.sqrt(0.5)])
+    assert np.allclose(invasion[1], [-diag, -diag])
+    assert find_invaders(pos, x, seg, 1.0)[0].tolist() == [3]
+
+
 def _baffle_factor(young, dt):
     from sphfem.solid.assembly import BandedCholesky
     from sphfem.solid.model import Material, Structure

@@ -206,6 +206,14 @@ class Coupling(Strict):
         description="frictionless: normal contact only (the paper); no_slip: an invader also "
         "leaves with the surface's tangential velocity",
     )
+    gap: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        0.0,
+        description="distance the contact holds particles off a solid's faces, in fluid "
+        "spacings: 0 (the paper's) holds them on the faces, where they pair up; 0.5 keeps "
+        "the first layer half a spacing off, where it starts. Experimental: 0.5 runs the "
+        "soft baffles that 0 does not, but fails five of the coupling's tests "
+        "(docs/coupling_plan.md)",
+    )
 
 
 class StructuralSolver(Strict):

@@ -346,6 +346,7 @@ class Simulation:
                 near=near,
                 acc=state.acc_prev,
                 kick=kick,
+                gap=self.case.coupling.gap * self.case.resolution.spacing,
             )
             self.check_solid(body, state.step, state.t, x_before)
             body.went_through = particles_through(body, old_pos, state.pos, radius, near)

@@ -26,9 +26,9 @@ from sphfem.geometry import bin_segments, segment_ends
 
 
 @njit(cache=True)
-def find_invaders(pos, x, seg, radius, keep=None):
-    """Particles of `pos` inside the polygon (x[seg]), and those of `keep` (a mask, if
-    given) that are outside but within radius of it.
+def find_invaders(pos, x, seg, radius, keep=None, gap=0.0):
+    """Particles of `pos` inside the polygon (x[seg]) or outside it by less than `gap`,
+    and those of `keep` (a mask, if given) that are outside but within radius of it.
 
     The chain may be open (faces lying on a tank wall left out by the caller): an end
     vertex then uses its one segment's normal.
@@ -36,7 +36,9 @@ def find_invaders(pos, x, seg, radius, keep=None):
     Returns (particle, segment, eta, normal (k, 2), invasion (k, 2)): invasion O is the
     vector from the particle to the nearest surface point, eta in [0, 1] the position of
     that point along segment (F, S), normal the segment's outward unit normal (so
-    n . O > 0 inside, < 0 for a kept particle outside).
+    n . O > 0 inside, < 0 for a kept particle outside). With gap > 0 an outside
+    particle's normal is the direction from that point to it instead: the same on a
+    face, and radial off a vertex, where the surface held `gap` away is a circle.
     """
     n_seg = seg.shape[0]
     # segment normals and vertex pseudo-normals (each node is the S of one segment and
@@ -99,8 +101,12 @@ def find_invaders(pos, x, seg, radius, keep=None):
             sx, sy = nx_ + nrm[prev[k], 0], ny_ + nrm[prev[k], 1]
         elif best_eta == 1.0 and nxt[k] >= 0:  # the vertex S, shared with the next one
             sx, sy = nx_ + nrm[nxt[k], 0], ny_ + nrm[nxt[k], 1]
-        if (px - cx) * sx + (py - cy) * sy >= 0.0 and (keep is None or not keep[i]):
-            continue  # outside (or on the surface)
+        outside = (px - cx) * sx + (py - cy) * sy >= 0.0
+        if outside and (keep is None or not keep[i]) and not best_d2 < gap * gap:
+            continue  # outside (or on the surface), and not within gap of it
+        if outside and gap > 0.0 and best_d2 > 0.0:
+            d = math.sqrt(best_d2)
+            nx_, ny_ = (px - cx) / d, (py - cy) / d
         out_p.append(i)
         out_s.append(k)
         out_eta.append(best_eta)

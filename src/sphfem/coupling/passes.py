@@ -91,12 +91,13 @@ def solve_active_set(schur, target, max_iterations):
 @njit(cache=True)
 def contact_passes(
     pos, x_now, faces, du_free, known, free, free_index, c, mass, dt, theta, radius,
-    margin, tolerance, max_passes, max_active_set_iterations,
+    margin, tolerance, max_passes, max_active_set_iterations, gap=0.0,
 ):  # fmt: skip
     """Frictionless contact of particles `pos` (those near the solid) with the solid.
 
     du_free: K^-1 rhs (the contact-free du_tau); known: the part of du independent of
     du_tau; free: full dof of each free dof; c: the banded factor of K^.
+    gap: the distance the contact holds particles off the surface (see step.py).
     Returns (part, du_particles (k, 2), du_tau, contact load on the free dofs (the full
     2m/dt^2 force), indices of the particles left inside deeper than tolerance radius),
     particle indices into pos."""
@@ -117,7 +118,7 @@ def contact_passes(
     normal, invasion, kappa = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
     for p in range(max_passes):
         x = predicted_nodes(x_now, free, du_ref * motion_scale + known)
-        part, seg, eta, normal, invasion = find_invaders(pos, x, faces, radius, candidate)
+        part, seg, eta, normal, invasion = find_invaders(pos, x, faces, radius, candidate, gap)
         k = part.shape[0]
         if k == 0 and p == 0:
             break  # nothing inside the contact-free prediction
@@ -130,11 +131,12 @@ def contact_passes(
         if k > 0:
             gs = constraint_matrix(free_index, faces[seg], eta, normal, n_free)
             d_p = 2.0 * mass[part] / dt**2
-            # aim a hair outside the surface (see step.SURFACE_MARGIN)
+            # aim gap and a hair outside the surface (see step.SURFACE_MARGIN)
             target = motion_scale * (gs @ du_free) - motion_scale * (gs @ du_ref)
+            aim = margin * radius + gap
             for q in range(k):
-                target[q] -= normal[q, 0] * (invasion[q, 0] + margin * radius * normal[q, 0])
-                target[q] -= normal[q, 1] * (invasion[q, 1] + margin * radius * normal[q, 1])
+                target[q] -= normal[q, 0] * (invasion[q, 0] + aim * normal[q, 0])
+                target[q] -= normal[q, 1] * (invasion[q, 1] + aim * normal[q, 1])
             w, schur = constraint_compliance(c, gs)
             schur *= force_scale * motion_scale
             for q in range(k):
@@ -158,9 +160,9 @@ def contact_passes(
             break
         du_ref = du_s
     deep = np.sqrt(left[:, 0] ** 2 + left[:, 1] ** 2) > tolerance * radius
-    # the rows that touched: held by the contact, or inside when their pass began
+    # the rows that touched: held by the contact, or within gap when their pass began
     touched = np.zeros(part.shape[0], dtype=np.bool_)
     for q in range(part.shape[0]):
         depth = normal[q, 0] * invasion[q, 0] + normal[q, 1] * invasion[q, 1]
-        touched[q] = (kappa[q] != 0.0) or depth > 0.0
+        touched[q] = (kappa[q] != 0.0) or depth + gap > 0.0
     return part[touched], du_p[touched], du_s, load, again[deep]

@@ -28,7 +28,7 @@ def solid_segments(body):
 
 def advance_coupled(
     body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, radius, no_slip=False,
-    near=None, acc=None, kick=None,
+    near=None, acc=None, kick=None, gap=0.0,
 ):  # fmt: skip
     """Advance `body` by dt in contact with particles (pos, vel corrected in place).
     Frictionless contact, or with `no_slip` an invader also leaves with the surface's
@@ -36,13 +36,19 @@ def advance_coupled(
     (`particles_near`), if the caller has them; only those can touch it. With `acc`
     and `kick` (the leap-frog's v^{n+1/2} = v^{n-1/2} + kick a^n), the particles'
     velocity change also goes into acc as the force it is (see Simulation.couple).
+    `gap`: the distance the contact holds particles off the solid's faces (0: on them).
+    A particle is a point, but it stands for water half a spacing around it: held on
+    the face, the face's layer of water sits half a spacing closer than the lattice
+    the water starts on, the layer behind it is stretched into tension, and its
+    particles pair up (the cubic spline's tensile instability); gap = dx/2 keeps the
+    layer where it starts (docs/coupling_plan.md).
 
     Returns the number of invaders. The body's ledgers gather the contact impulse and the
     work of the contact and of the loads."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     if body.structure.n_free == 0:
-        return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near, acc, kick)
+        return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near, acc, kick, gap)
     wilson = body.integrator
     # A particle's impulse m du_p/dt is half of its contact force (2m/dt^2) du_p times
     # dt. The solid takes that impulse as a hat-shaped load: rising over this step to
@@ -71,12 +77,12 @@ def advance_coupled(
         part, du_particles, du_structure, structure_load, inside = contact_passes(
             pos[near], x_now, faces, du_tau_free, known, asm.free, asm.free_index,
             factor.c, mass[near], dt, th, radius, SURFACE_MARGIN, INSIDE_TOLERANCE,
-            MAX_CONTACT_PASSES, 20,
+            MAX_CONTACT_PASSES, 20, gap,
         )  # fmt: skip
     else:
         part, du_particles, du_structure, structure_load, inside = reference_passes(
             body, factor, rhs, du_tau_free, known, x_now, faces, pos[near], vel[near],
-            mass[near], dt, radius, no_slip,
+            mass[near], dt, radius, no_slip, gap,
         )  # fmt: skip
     part = near[part]
     apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
@@ -107,7 +113,7 @@ def advance_coupled(
 
 def reference_passes(
     body, factor, rhs, du_tau_free, known, x_now, faces, pos_near, vel_near, mass_near, dt,
-    radius, no_slip=False,
+    radius, no_slip=False, gap=0.0,
 ):  # fmt: skip
     """The contact passes in NumPy, no-slip rows included; `passes.contact_passes` is the
     compiled frictionless path. Returns (part, du_particles, du_tau, contact load,
@@ -123,11 +129,11 @@ def reference_passes(
     for _ in range(MAX_CONTACT_PASSES):
         du_ref = body.structure.asm.expand(du_tau_ref / th**3 + known).reshape(-1, 2)
         x = x_now + du_ref
-        part, seg, eta, normal, invasion = find_invaders(pos_near, x, faces, radius, candidate)
+        part, seg, eta, normal, invasion = find_invaders(pos_near, x, faces, radius, candidate, gap)
         candidate[part] = True
-        # aim a hair (1e-3 radius) outside the surface: the constraint holds along the
-        # normal of the segment before it rotates, and the hair covers that error
-        target = invasion + SURFACE_MARGIN * radius * normal
+        # aim gap and a hair (1e-3 radius) outside the surface: the constraint holds
+        # along the normal of the segment before it rotates, and the hair covers that
+        target = invasion + (SURFACE_MARGIN * radius + gap) * normal
         slip = None
         if no_slip:
             # t.(v_p + du_p/dt) = t.v_surface(t + dt), as a row in du_p and du_tau
@@ -166,24 +172,28 @@ def reference_passes(
             break
         du_tau_ref = res.du_structure
     deep = np.linalg.norm(left, axis=1) > INSIDE_TOLERANCE * radius
-    # the rows that touched: held by the contact, or inside when their pass began
-    touched = (res.kappa != 0.0) | (np.einsum("ij,ij->i", normal, invasion) > 0.0)
+    # the rows that touched: held by the contact, or within gap when their pass began
+    touched = (res.kappa != 0.0) | (np.einsum("ij,ij->i", normal, invasion) + gap > 0.0)
     du_p = res.du_particles[touched]
     return part[touched], du_p, res.du_structure, res.structure_load, again[deep]
 
 
-def touch_rigid(body, dt, pos, vel, mass, radius, no_slip=False, near=None, acc=None, kick=None):
+def touch_rigid(
+    body, dt, pos, vel, mass, radius, no_slip=False, near=None, acc=None, kick=None, gap=0.0
+):
     """Contact with an immobile solid (every node clamped): with no structural unknowns
     the constraint rows decouple and each invader is moved along its normal onto the
     surface (the same aim as above), its half-step velocity by that over dt; with
-    `no_slip` its tangential velocity is also brought to rest. `near`, `acc`, `kick`: as
-    in advance_coupled."""
+    `no_slip` its tangential velocity is also brought to rest. `near`, `acc`, `kick`,
+    `gap`: as in advance_coupled."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     faces = body.faces
-    part, _, _, normal, invasion = find_invaders(pos[near], body.mesh.nodes, faces, radius)
+    part, _, _, normal, invasion = find_invaders(
+        pos[near], body.mesh.nodes, faces, radius, None, gap
+    )
     part = near[part]
-    target = invasion + SURFACE_MARGIN * radius * normal
+    target = invasion + (SURFACE_MARGIN * radius + gap) * normal
     du = normal * np.einsum("ij,ij->i", normal, target)[:, None]
     if no_slip:
         tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
