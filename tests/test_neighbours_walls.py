@@ -4,7 +4,13 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sphfem.fluid.neighbours import CellGrid, brute_force_pairs, cell_list_pairs
+from sphfem.fluid.neighbours import (
+    CellGrid,
+    brute_force_pairs,
+    cell_list_pairs,
+    closest_pair,
+    sort_into_cells,
+)
 from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, mirror_ghosts, reflect_into_tank
 
 
@@ -14,6 +20,24 @@ def test_cell_list_finds_exactly_the_brute_force_pairs(seed, n, radius):
     pos = np.random.default_rng(seed).uniform(0, 1, size=(n, 2))
     grid = CellGrid.covering(0, 0, 1, 1, radius)
     assert cell_list_pairs(pos, grid, radius) == brute_force_pairs(pos, radius)
+
+
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 300), radius=st.floats(0.02, 0.2))
+@settings(max_examples=40, deadline=None)
+def test_closest_pair_is_the_brute_force_minimum_among_the_fluid_points(seed, n, radius):
+    """The closest pair of the first n_fluid points (the rest are ghosts), against the
+    minimum over all pairs; inf when none is within radius."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(0, 1, size=(n, 2))
+    n_fluid = int(rng.integers(1, n + 1))
+    grid = CellGrid.covering(0, 0, 1, 1, radius)
+    order, start = sort_into_cells(pos, *grid.cells)
+    got = closest_pair(pos[order], order, n_fluid, start, *grid.search)
+    fluid = pos[:n_fluid]
+    r = np.hypot(*(fluid[:, None, :] - fluid[None, :, :]).transpose(2, 0, 1))
+    r = r[np.triu_indices(n_fluid, 1)]
+    want = r.min() if len(r) and r.min() <= radius else np.inf
+    assert got == want or np.isclose(got, want, rtol=1e-12)
 
 
 def test_mirror_ghosts_reflect_position_and_normal_velocity():

@@ -463,6 +463,7 @@ class Simulation:
             "dissipated": "J/m",
             "max_speed": "m/s",
             "max_density_error": "",
+            "closest_pair": "m",  # far below dx: particles paired up (docs/coupling_plan.md)
             "wall_reflections": "",
         }
         cols |= {f"p_{n}": "Pa" for n in self.case.probes.pressure}
@@ -516,6 +517,7 @@ class Simulation:
             "dissipated": work - (energy - self.energy0),
             "max_speed": max_norm(vel_n),
             "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
+            "closest_pair": self.scheme.closest_pair(fld),
             "wall_reflections": state.wall_reflections,
         }
         for name, p in zip(

@@ -118,6 +118,28 @@ def _cell_pairs(sorted_pos, order, cell_start, x0, y0, cell_size, nx, ny, reach,
     return out
 
 
+@njit(cache=True)
+def closest_pair(sorted_pos, order, n_fluid, cell_start, x0, y0, cell_size, nx, ny, reach):
+    """The smallest distance between two of the points order < n_fluid (the fluid
+    particles, not their ghosts) within the search radius of each other; inf if no
+    two are. Two particles far closer than the spacing are a pair the kernel no longer
+    holds apart (the tensile or pairing instability)."""
+    best = np.inf
+    for k in range(sorted_pos.shape[0]):
+        if order[k] >= n_fluid:
+            continue
+        jx0, jx1, jy0, jy1 = stencil(
+            sorted_pos[k, 0], sorted_pos[k, 1], x0, y0, cell_size, nx, ny, reach
+        )
+        for jy in range(jy0, jy1 + 1):
+            for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
+                if m > k and order[m] < n_fluid:
+                    dx = sorted_pos[k, 0] - sorted_pos[m, 0]
+                    dy = sorted_pos[k, 1] - sorted_pos[m, 1]
+                    best = min(best, dx * dx + dy * dy)
+    return np.sqrt(best) if best <= (reach * cell_size) ** 2 else np.inf
+
+
 def cell_list_pairs(pos, grid: CellGrid, radius):
     """All pairs (i < j) closer than radius found through the cell list (tests)."""
     order, start = sort_into_cells(pos, *grid.cells)

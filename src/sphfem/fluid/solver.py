@@ -14,7 +14,7 @@ from sphfem.fluid.blockers import bin_blockers, no_blockers, particle_blockers
 from sphfem.fluid.eos import GAMMA
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
-from sphfem.fluid.neighbours import CellGrid, sort_into_cells
+from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
 from sphfem.fluid.probes import pressure_at, surface_at
 from sphfem.fluid.walls import mirror_ghosts
 
@@ -233,6 +233,10 @@ class FluidScheme:
         standing on the floor continues below it)."""
         p = self.p
         return mirror_images(np.ascontiguousarray(seg), p.tank_length, p.tank_height, p.lid)
+
+    def closest_pair(self, f: ParticleField) -> float:
+        """The smallest distance between two fluid particles (inf beyond 2h)."""
+        return float(closest_pair(f.pos, f.order, f.n_fluid, f.cell_start, *self.grid.search))
 
     def pressure(self, f: ParticleField, points):
         g = self.grid
