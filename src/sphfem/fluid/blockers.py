@@ -9,7 +9,7 @@ Segments are listed per cell of the neighbour grid: cell c lists every segment
 whose bounding box meets the block of cells a particle in c searches, so a
 pair (i, j) with i in c can only be cut by a segment of c's list. From those
 lists each particle near a solid gets its own: the segments within the search
-radius of it (about a third of its cell's), and its clearance d, the distance to
+radius of it, and its clearance d, the distance to
 the nearest segment. A segment that cuts the pair (i, j) has a point on the line
 of sight at d_i or more from i and d_j or more from j, so only pairs with
 d_i + d_j <= r_ij need the segment tests: in a layer of water along a face, the

@@ -189,9 +189,11 @@ class FluidScheme:
         p, g = self.p, self.grid
         acc, drho, xsph = allocate_rates(f.n_fluid)
         if blockers is None or len(blockers) == 0:
-            if len(self._no_blockers[4]) != len(f.pos):
-                self._no_blockers = no_blockers(len(f.pos))
-            blk_seg, blk_begin, blk_end, blk_list, clearance = self._no_blockers
+            n = len(f.pos)
+            if len(self._no_blockers[4]) < n:  # with room: the ghost count changes each step
+                self._no_blockers = no_blockers(2 * n)
+            blk_seg, begin, end, blk_list, far = self._no_blockers
+            blk_begin, blk_end, clearance = begin[:n], end[:n], far[:n]
         else:
             blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
             cell_list, cell_start = bin_blockers(blk_seg, *g.search)
