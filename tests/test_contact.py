@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sphfem.coupling.contact import find_invaders
+from sphfem.geometry import points_near
 from sphfem.solid.mesh import plate_mesh
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -39,6 +40,21 @@ def test_invaders_are_exactly_the_points_inside_the_plate(seed, angle):
     # depth |O| is the distance to the nearest face (faces along the plate here)
     depth = np.minimum(0.0015 - np.abs(r[part]), np.minimum(s[part], 0.08 - s[part]))
     assert np.allclose(np.linalg.norm(inv, axis=1), depth, atol=1e-12)
+
+
+@given(seed=st.integers(0, 2**31 - 1), reach=st.floats(0.0, 0.5))
+@settings(max_examples=30, deadline=None)
+def test_points_near_are_those_in_the_grown_bounding_box(seed, reach):
+    """The compiled one-pass scan against NumPy's box test, points on the box's edges
+    included (they count as inside)."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(int(rng.integers(1, 20)), 2))
+    pos = rng.uniform(-3.0, 3.0, size=(500, 2))
+    lo, hi = x.min(axis=0) - reach, x.max(axis=0) + reach
+    pos[:4] = [lo, hi, [lo[0], hi[1]], [hi[0], lo[1]]]
+    expected = np.nonzero(np.all((pos >= lo) & (pos <= hi), axis=1))[0]
+    np.testing.assert_array_equal(points_near(pos, x, reach), expected)
+    assert set(range(4)) <= set(expected.tolist())
 
 
 def test_no_invaders_far_from_the_solid_and_none_on_its_surface():

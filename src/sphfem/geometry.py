@@ -70,12 +70,19 @@ def first_bad_node(x, x_before, length, height, lid, tol, reach):
 
 
 @njit(cache=True)
-def points_in_box(pos, lo, hi):
-    """Indices of the points of `pos` (n, 2) inside the box [lo, hi] (corners (2,))."""
+def points_near(pos, x, reach):
+    """Indices of the points of `pos` (n, 2) inside the bounding box of the points x
+    (m, 2) grown by `reach` on every side (in one pass: NumPy's min and max along an
+    axis took as long as the scan)."""
+    x0, y0, x1, y1 = np.inf, np.inf, -np.inf, -np.inf
+    for k in range(x.shape[0]):
+        x0, x1 = min(x0, x[k, 0]), max(x1, x[k, 0])
+        y0, y1 = min(y0, x[k, 1]), max(y1, x[k, 1])
+    x0, y0, x1, y1 = x0 - reach, y0 - reach, x1 + reach, y1 + reach
     inside = np.empty(pos.shape[0], dtype=np.int64)
-    k = 0
+    n = 0
     for i in range(pos.shape[0]):
-        if lo[0] <= pos[i, 0] <= hi[0] and lo[1] <= pos[i, 1] <= hi[1]:
-            inside[k] = i
-            k += 1
-    return inside[:k]
+        if x0 <= pos[i, 0] <= x1 and y0 <= pos[i, 1] <= y1:
+            inside[n] = i
+            n += 1
+    return inside[:n]

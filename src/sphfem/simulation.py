@@ -255,7 +255,7 @@ class Simulation:
         """The water-wall particle terms of one solid (coupling method wall_particles): into
         acc, drho of the water, and their reaction as the solid's fluid load."""
         s = solid.structure
-        x = solid.mesh.nodes + solid.displacement()
+        x = solid.positions()
         v = s.asm.expand(solid.state.v).reshape(-1, 2)
         a = s.asm.expand(solid.state.a).reshape(-1, 2)
         near, da, dr, wforce = water_wall_forces(
@@ -324,7 +324,7 @@ class Simulation:
         for body in self.solids:
             # the particles that can touch it (the solid moves far less than radius a step)
             near = particles_near(body, state.pos, 2.0 * radius)
-            x_before = body.mesh.nodes + body.displacement()
+            x_before = body.positions()
             # The contact force is a term of the particles' momentum equation (METHOD.md
             # section 4), so it belongs in a^n (acc), from which the next step predicts
             # v^{n+1} = v^{n+1/2} + a^n dt/2 for the rates. Left out, a particle held on a
@@ -372,7 +372,7 @@ class Simulation:
         nodes at the start of a coupled step), if a node moved farther than h in the
         step: the contact only sees particles up to h inside the surface, so such a
         step may carry the surface past water unseen."""
-        x = body.mesh.nodes + body.displacement()
+        x = body.positions()
         tank = self.case.tank
         tol = 1e-9 * max(tank.length, tank.height)
         if x_before is None:  # no step to check (a solid-only case has no h)

@@ -12,7 +12,7 @@ from numba import njit
 from sphfem.coupling.contact import find_invaders, tunnelled
 from sphfem.coupling.passes import contact_passes
 from sphfem.coupling.solve import contact_solve
-from sphfem.geometry import points_in_box, segment_ends
+from sphfem.geometry import points_near, segment_ends
 from sphfem.solid.assembly import BandedCholesky
 
 SURFACE_MARGIN = 1e-3
@@ -23,7 +23,7 @@ COMPILED_PASSES = True  # False: the NumPy reference path for frictionless conta
 
 def solid_segments(body):
     """The solid's boundary segments now, (n, 4) rows (ax, ay, bx, by)."""
-    return segment_ends(body.mesh.nodes + body.displacement(), body.mesh.boundary)
+    return segment_ends(body.positions(), body.mesh.boundary)
 
 
 def advance_coupled(
@@ -71,7 +71,7 @@ def advance_coupled(
     faces = body.faces
     du_tau_free = factor.solve(rhs)
     # only particles near the solid can touch it: the searches below run on those
-    x_now = body.mesh.nodes + body.displacement()
+    x_now = body.positions()
     asm = body.structure.asm
     if COMPILED_PASSES and not no_slip and isinstance(factor, BandedCholesky):
         part, du_particles, du_structure, structure_load, inside = contact_passes(
@@ -232,7 +232,7 @@ def particles_inside(body, pos, radius, near=None):
     configuration, deeper than the contact's tolerance (1e-4 radius: the linearised
     constraint leaves second-order residues of a few 1e-6 radius, which the 1e-3 radius
     aim usually covers)."""
-    x = body.mesh.nodes + body.displacement()
+    x = body.positions()
     near = np.arange(len(pos)) if near is None else near
     part, _, _, _, inv = find_invaders(pos[near], x, body.faces, radius)
     return near[part[np.linalg.norm(inv, axis=1) > INSIDE_TOLERANCE * radius]]
@@ -240,15 +240,14 @@ def particles_inside(body, pos, radius, near=None):
 
 def particles_near(body, pos, reach):
     """Indices of the particles in the solid's box grown by `reach`."""
-    x = body.mesh.nodes + body.displacement()
-    return points_in_box(pos, x.min(axis=0) - reach, x.max(axis=0) + reach)
+    return points_near(pos, body.positions(), reach)
 
 
 def particles_through(body, old, new, radius, near=None):
     """Indices of the particles whose step old -> new went through the solid as it is now
     (in by one face, out by another: see contact.tunnelled), among those near it: `near`
     (indices that include every particle within radius of the solid), else found here."""
-    x = body.mesh.nodes + body.displacement()
+    x = body.positions()
     if near is None:
         near = particles_near(body, new, radius)
     return near[tunnelled(old, new, x, body.faces, radius, near)]

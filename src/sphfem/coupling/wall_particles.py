@@ -35,7 +35,7 @@ from numba import njit, prange
 from sphfem.fluid.eos import density_from_pressure, tait_pressure
 from sphfem.fluid.kernel import kernel_dwdr, kernel_w
 from sphfem.fluid.neighbours import sort_into_cells, stencil
-from sphfem.geometry import points_in_box
+from sphfem.geometry import points_near
 
 
 class WallParticles:
@@ -105,7 +105,7 @@ def water_wall_forces(walls, x, v, a, pos, vel, rho, mass, body_force, p):
     the walls, their acc and drho terms, each wall particle's reaction force)."""
     h = p.h
     wpos, anchor, normal, wvel, wacc = walls.kinematics(x, v, a)
-    near = points_in_box(pos, wpos.min(axis=0) - 2 * h, wpos.max(axis=0) + 2 * h)
+    near = points_near(pos, wpos, 2 * h)
     fpos, frho = pos[near], rho[near]
     fpres = tait_pressure(frho, p.rho0, p.c0)
     wpres = wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, *body_force, h)

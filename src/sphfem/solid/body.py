@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from sphfem.motion import add_body_forces_serial
 from sphfem.solid.dynamics import SolidState, WilsonTheta
 from sphfem.solid.mesh import plate_mesh
 from sphfem.solid.model import Material, Structure
@@ -63,6 +64,7 @@ class SolidBody:
             self.structure.body_force(0.0, 1.0),
         )
         self.state: SolidState | None = None
+        self._shape_of, self._shape = None, None  # (u the shape is of, (displacement, x))
         self.invaders = 0  # contact diagnostics of the last step (coupled runs)
         # particles left inside after the last step's contact, or gone through the solid
         # in it (indices into the fluid arrays of that step): must stay empty
@@ -111,8 +113,6 @@ class SolidBody:
 
     def body_load(self, motion, kin, gravity):
         """Gravity and the tank frame's forces on the current configuration."""
-        from sphfem.motion import add_body_forces_serial
-
         s = self.structure
         bx, by = motion.uniform_body_force(kin, gravity)
         if kin.omega == 0.0 and kin.alpha == 0.0:  # uniform: no Euler, centrifugal, Coriolis
@@ -138,8 +138,23 @@ class SolidBody:
         self.work[1] += 0.5 * float((r_now + r_next) @ (self.state.u - u0))
 
     def displacement(self):
-        """Full nodal displacement (n_nodes, 2)."""
-        return self.structure.asm.expand(self.state.u).reshape(-1, 2)
+        """Full nodal displacement (n_nodes, 2), read-only."""
+        return self._current_shape()[0]
+
+    def positions(self):
+        """Nodal positions now, mesh.nodes + displacement (n_nodes, 2), read-only."""
+        return self._current_shape()[1]
+
+    def _current_shape(self):
+        # a coupled step asks for the shape some six times: computed once per state.u
+        # (a new array each step; nothing writes into it in place)
+        u_free = self.state.u
+        if self._shape_of is not u_free:
+            u = self.structure.asm.expand(u_free).reshape(-1, 2)
+            x = self.mesh.nodes + u
+            u.flags.writeable = x.flags.writeable = False
+            self._shape_of, self._shape = u_free, (u, x)
+        return self._shape
 
     def measure(self) -> dict[str, float]:
         s, st = self.structure, self.state
