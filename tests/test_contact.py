@@ -42,6 +42,31 @@ def test_invaders_are_exactly_the_points_inside_the_plate(seed, angle):
     assert np.allclose(np.linalg.norm(inv, axis=1), depth, atol=1e-12)
 
 
+@given(seed=st.integers(0, 2**31 - 1), angle=st.floats(-1.0, 1.0))
+@settings(max_examples=30, deadline=None)
+def test_clearance_is_the_distance_to_the_boundary_capped_at_the_radius(seed, angle):
+    """The clearance the search reports (the later contact passes search only the
+    particles whose clearance the solid's motion can close) against the distance to the
+    nearest boundary segment by brute force over all segments: equal where it is below
+    the radius, the radius (a lower bound) beyond, 0 inside."""
+    mesh = baffle_boundary(angle)
+    rng = np.random.default_rng(seed)
+    s = rng.uniform(-0.004, 0.084, 400)
+    r = rng.uniform(-0.005, 0.005, 400)
+    pts = np.array([0.15, 0.0]) + s[:, None] * mesh.axis + r[:, None] * mesh.normal
+    radius = 0.002
+    clearance = np.full(len(pts), np.nan)
+    part, *_ = find_invaders(pts, mesh.nodes, mesh.boundary, radius, None, 0.0, clearance)
+    a, b = mesh.nodes[mesh.boundary[:, 0]], mesh.nodes[mesh.boundary[:, 1]]
+    d = b - a
+    t = np.clip(np.einsum("psk,sk->ps", pts[:, None, :] - a, d) / np.einsum("sk,sk->s", d, d), 0, 1)
+    dist = np.linalg.norm(a + t[..., None] * d - pts[:, None, :], axis=2).min(axis=1)
+    inside = np.zeros(len(pts), dtype=bool)
+    inside[part] = True
+    np.testing.assert_array_equal(clearance[inside], 0.0)
+    np.testing.assert_allclose(clearance[~inside], np.minimum(dist[~inside], radius), atol=1e-15)
+
+
 @given(seed=st.integers(0, 2**31 - 1), reach=st.floats(0.0, 0.5))
 @settings(max_examples=30, deadline=None)
 def test_points_near_are_those_in_the_grown_bounding_box(seed, reach):

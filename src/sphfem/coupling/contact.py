@@ -26,9 +26,11 @@ from sphfem.geometry import bin_segments, segment_ends
 
 
 @njit(cache=True)
-def find_invaders(pos, x, seg, radius, keep=None, gap=0.0):
+def find_invaders(pos, x, seg, radius, keep=None, gap=0.0, clearance=None):
     """Particles of `pos` inside the polygon (x[seg]) or outside it by less than `gap`,
     and those of `keep` (a mask, if given) that are outside but within radius of it.
+    With `clearance` (an array (n,)), each particle's distance to the surface goes into
+    it: 0 inside, at most radius outside (radius where no segment is nearer).
 
     The chain may be open (faces lying on a tank wall left out by the caller): an end
     vertex then uses its one segment's normal.
@@ -71,6 +73,8 @@ def find_invaders(pos, x, seg, radius, keep=None, gap=0.0):
     out_n, out_o = [], []
     for i in range(pos.shape[0]):
         px, py = pos[i, 0], pos[i, 1]
+        if clearance is not None:
+            clearance[i] = radius
         if px < xmin or px > xmax or py < ymin or py > ymax:
             continue
         ci = int((px - xmin) / radius)
@@ -102,6 +106,8 @@ def find_invaders(pos, x, seg, radius, keep=None, gap=0.0):
         elif best_eta == 1.0 and nxt[k] >= 0:  # the vertex S, shared with the next one
             sx, sy = nx_ + nrm[nxt[k], 0], ny_ + nrm[nxt[k], 1]
         outside = (px - cx) * sx + (py - cy) * sy >= 0.0
+        if clearance is not None:
+            clearance[i] = math.sqrt(best_d2) if outside else 0.0
         if outside and (keep is None or not keep[i]) and not best_d2 < gap * gap:
             continue  # outside (or on the surface), and not within gap of it
         if outside and gap > 0.0 and best_d2 > 0.0:

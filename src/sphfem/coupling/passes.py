@@ -9,6 +9,8 @@ constraints, search again against the moved solid, and repeat until no new parti
 is inside. One call instead of some forty small NumPy operations per pass.
 """
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -89,6 +91,26 @@ def solve_active_set(schur, target, max_iterations):
 
 
 @njit(cache=True)
+def within_reach(clearance, keep, x, x_first, extra):
+    """Indices of the particles that may be inside the solid at nodes x, or within
+    `extra` of it, given their clearance from it at nodes x_first: every surface point
+    (between its segment's ends) moved by at most the largest nodal motion, so a particle
+    whose clearance exceeds that (plus extra) is still outside; those of `keep` too."""
+    drift2 = 0.0
+    for k in range(x.shape[0]):
+        d2 = (x[k, 0] - x_first[k, 0]) ** 2 + (x[k, 1] - x_first[k, 1]) ** 2
+        drift2 = max(drift2, d2)
+    reach = math.sqrt(drift2) * (1.0 + 1e-9) + extra
+    out = np.empty(clearance.shape[0], dtype=np.int64)
+    m = 0
+    for i in range(clearance.shape[0]):
+        if keep[i] or clearance[i] <= reach:
+            out[m] = i
+            m += 1
+    return out[:m]
+
+
+@njit(cache=True)
 def contact_passes(
     pos, x_now, faces, du_free, known, free, free_index, c, mass, dt, theta, radius,
     margin, tolerance, max_passes, max_active_set_iterations, gap=0.0,
@@ -116,9 +138,25 @@ def contact_passes(
     # invaders could cycle, two groups pushing the solid into each other in turn
     candidate = np.zeros(pos.shape[0], dtype=np.bool_)
     normal, invasion, kappa = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
+    # the first search measures every particle's clearance from the solid; the later
+    # ones, against a solid moved a little by the contact, search only the particles
+    # that motion can reach (the same invaders as a search of all, at a fraction of it)
+    clearance = np.empty(pos.shape[0])
+    x_first = x_now
+    slack = 1e-9 * radius
     for p in range(max_passes):
         x = predicted_nodes(x_now, free, du_ref * motion_scale + known)
-        part, seg, eta, normal, invasion = find_invaders(pos, x, faces, radius, candidate, gap)
+        if p == 0:
+            x_first = x
+            part, seg, eta, normal, invasion = find_invaders(
+                pos, x, faces, radius, candidate, gap, clearance
+            )
+        else:
+            sel = within_reach(clearance, candidate, x, x_first, gap + slack)
+            part, seg, eta, normal, invasion = find_invaders(
+                pos[sel], x, faces, radius, candidate[sel], gap
+            )
+            part = sel[part]
         k = part.shape[0]
         if k == 0 and p == 0:
             break  # nothing inside the contact-free prediction
@@ -147,12 +185,18 @@ def contact_passes(
             for q in range(k):
                 du_p[q, 0] = -kappa[q] / d_p[q] * normal[q, 0]
                 du_p[q, 1] = -kappa[q] / d_p[q] * normal[q, 1]
-        moved = pos.copy()
-        for q in range(k):
-            moved[part[q], 0] += du_p[q, 0]
-            moved[part[q], 1] += du_p[q, 1]
         x_new = predicted_nodes(x_now, free, du_s * motion_scale + known)
+        # the moved particles (all candidates now) and those the solid's motion can reach
+        sel = within_reach(clearance, candidate, x_new, x_first, slack)
+        moved = pos[sel]
+        at = -np.ones(pos.shape[0], dtype=np.int64)
+        for r in range(sel.shape[0]):
+            at[sel[r]] = r
+        for q in range(k):
+            moved[at[part[q]], 0] += du_p[q, 0]
+            moved[at[part[q]], 1] += du_p[q, 1]
         again, _, _, _, left = find_invaders(moved, x_new, faces, radius)
+        again = sel[again]
         # done when no particle is left inside, or only those just held by an active row
         constrained = np.zeros(pos.shape[0], dtype=np.bool_)
         constrained[part[active]] = True
