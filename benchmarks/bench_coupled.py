@@ -4,13 +4,19 @@ Times `--steps` steps of examples/headline_tank.toml (fluid only) and of
 examples/headline_baffle.toml (fluid + baffle, coupled; by contact, and by wall
 particles + contact), each from its own state developed for `--settle`
 simulated seconds (with all threads; the timing uses `--threads`), the cases taking
-turns, best of `--repeats`; prints wall ms per step, wall seconds per simulated second, the
-share of the step in the fluid rates (blocked pairs and wall-particle terms
+turns, `--repeats` rounds; prints the best round's wall ms per step, wall seconds per
+simulated second, the share of the step in the fluid rates (blocked pairs and wall-particle terms
 included), in the solid (Wilson-theta: assembly, factorisation, solves, update)
 and in the contact and the rest (integration, walls, checks), and the couplings'
-overheads over the fluid-only tank; the last line is the paper's coupling's.
+overheads over the fluid-only tank, from the best rounds and from the medians (this
+shared machine's slow spells hit single rounds: the best round is the cost of the
+step, the median shows the spread); the last line is the paper's coupling's.
 
-    python benchmarks/bench_coupled.py [--settle 1.0] [--steps 200] [--threads 2]
+    python benchmarks/bench_coupled.py [--settle 1.0] [--steps 100] [--repeats 15]
+        [--threads 2] [--states DIR]
+
+Developing the three states takes some six minutes; `--states DIR` keeps them in DIR
+(one pickle per case and settle time) and later runs start from them.
 
 The default settle, 1 s (2.4 forcing cycles), times the sloshing flow. Over the first
 0.1 s the fluid-only tank's particles are still on their lattice, whose regular pairs
@@ -20,6 +26,7 @@ the start, and the coupling's overhead measured 46 % there against 28 % at 1 s.
 """
 
 import argparse
+import pickle
 import time
 from pathlib import Path
 
@@ -74,14 +81,39 @@ def run_steps(sim, state, n, timings):
 
 def developed(case, settle):
     sim = Simulation(case)
-    for body in sim.solids:  # assembly, factorisation, solves and update of Wilson-theta
-        w = body.integrator
-        w.prepare, w.finish, w.impulse = map(timed_solid, (w.prepare, w.finish, w.impulse))
+    timed_solids(sim)
     state = sim.state
     timings = {"fluid": 0.0, "advance": 0.0}
     while state.t < settle:
         state = run_steps(sim, state, 50, timings)
     return sim, state
+
+
+def developed_once(name, settle, states):
+    """(Simulation, developed state, solids' snapshot) of case `name`, from `states`
+    (a folder) when it holds them for this settle time, else developed (and kept there)."""
+    file, extra = CASES[name]
+    case = load_case(EXAMPLES / f"{file}.toml", extra)
+    kept = None if states is None else Path(states) / f"{name}_settle{settle:g}.pkl"
+    if kept is not None and kept.exists():
+        sim = Simulation(case)
+        timed_solids(sim)
+        with open(kept, "rb") as f:
+            state, snapshot = pickle.load(f)
+        return sim, state, snapshot
+    sim, state = developed(case, settle)
+    snapshot = solid_snapshot(sim)
+    if kept is not None:
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        with open(kept, "wb") as f:
+            pickle.dump((state, snapshot), f)
+    return sim, state, snapshot
+
+
+def timed_solids(sim):
+    for body in sim.solids:  # assembly, factorisation, solves and update of Wilson-theta
+        w = body.integrator
+        w.prepare, w.finish, w.impulse = map(timed_solid, (w.prepare, w.finish, w.impulse))
 
 
 def solid_snapshot(sim):
@@ -121,21 +153,22 @@ def blocker_cost(sim, state, repeats):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--settle", type=float, default=1.0)
-    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--states", default=None, help="folder keeping the developed states")
     args = ap.parse_args()
-    runs = {
-        name: developed(load_case(EXAMPLES / f"{file}.toml", extra), args.settle)
-        for name, (file, extra) in CASES.items()
-    }
+    runs, snapshots = {}, {}
+    for name in CASES:
+        sim, state, snapshots[name] = developed_once(name, args.settle, args.states)
+        runs[name] = (sim, state)
     numba.set_num_threads(args.threads)
-    snapshots = {name: solid_snapshot(sim) for name, (sim, _) in runs.items()}
-    # the two cases take turns, so that a slow spell of this shared machine hits both
-    best = {}
+    # the cases take turns, so that a slow spell of this shared machine hits all of them
+    best, walls = {}, {name: [] for name in runs}
     for _ in range(args.repeats):
         for name, (sim, state) in runs.items():
             result = time_once(sim, state, snapshots[name], args.steps)
+            walls[name].append(result[0])
             if name not in best or result[0] < best[name][0]:
                 best[name] = result
     for name, (wall, simulated, t) in best.items():
@@ -152,11 +185,19 @@ def main():
         body.restore(arrays, state.t)
     cost = blocker_cost(sim, state, args.repeats)
     print(f"blocked_pair_tests_ms_per_step={cost:.3f}")
+    median = {name: np.median(w) for name, w in walls.items()}
+    print(
+        "median_ms_per_step: "
+        + " ".join(f"{name}={1e3 * m / args.steps:.3f}" for name, m in median.items())
+    )
     per_step = {name: b[0] for name, b in best.items()}
-    wall = per_step["headline_baffle_wall_particles"] / per_step["headline_tank"] - 1
-    print(f"wall_particles_overhead_percent={100 * wall:.1f}")
-    overhead = per_step["headline_baffle"] / per_step["headline_tank"] - 1
-    print(f"coupling_overhead_percent={100 * overhead:.1f}")
+    for label, case in (
+        ("wall_particles", "headline_baffle_wall_particles"),
+        ("coupling", "headline_baffle"),
+    ):
+        over = per_step[case] / per_step["headline_tank"] - 1
+        over_median = median[case] / median["headline_tank"] - 1
+        print(f"{label}_overhead_percent={100 * over:.1f} (medians: {100 * over_median:.1f})")
 
 
 if __name__ == "__main__":
