@@ -3,6 +3,7 @@
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -248,11 +249,12 @@ def test_contact_between_a_particle_and_a_free_plate_conserves_momentum():
         assert abs(ones @ (m @ st.v) + p_particle[d]) < 1e-9 * abs(p_particle[0])
 
 
-def test_the_compiled_contact_passes_equal_the_reference_path():
+@pytest.mark.parametrize("gap", [0.0, 0.5])
+def test_the_compiled_contact_passes_equal_the_reference_path(gap):
     """One coupled step of the baffle tank (dx = 4 mm, after 0.05 s of sloshing, with
     invaders) by the compiled frictionless passes and by the NumPy reference path: the
     same invaders, particle corrections, structural increment and contact load, to
-    round-off (1e-12 of their size)."""
+    round-off (1e-12 of their size); without a gap (the paper's) and with half a spacing."""
     import copy
 
     import sphfem.coupling.step as step
@@ -264,7 +266,7 @@ def test_the_compiled_contact_passes_equal_the_reference_path():
             "end_time": 0.05,
             "resolution": {"spacing": 0.004},
             "output": {"snapshot_interval": 0},
-            "coupling": {"method": "contact"},
+            "coupling": {"method": "contact", "gap": gap},
         },
     )
     sim = Simulation(case)
@@ -281,7 +283,7 @@ def test_the_compiled_contact_passes_equal_the_reference_path():
         try:
             k = step.advance_coupled(
                 b, sim.motion, kin, sim.motion.kinematics(state.t + dt), case.gravity, dt,
-                pos, vel, moved.mass, case.h,
+                pos, vel, moved.mass, case.h, gap=gap * case.resolution.spacing,
             )  # fmt: skip
         finally:
             step.COMPILED_PASSES = True

@@ -209,10 +209,11 @@ class Coupling(Strict):
     gap: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         0.0,
         description="distance the contact holds particles off a solid's faces, in fluid "
-        "spacings: 0 (the paper's) holds them on the faces, where they pair up; 0.5 keeps "
-        "the first layer half a spacing off, where it starts. Experimental: 0.5 runs the "
-        "soft baffles that 0 does not, but fails five of the coupling's tests "
-        "(docs/coupling_plan.md)",
+        "spacings: 0 (the paper's) holds them on the faces; 0.5 keeps the first layer half "
+        "a spacing off, where it starts. Experimental: 0.5 runs soft baffles that 0 does "
+        "not and keeps a resting column at rest, but is several times slower where water "
+        "rests on a face, and fails two of the coupling's tests by small margins "
+        "(README, Coupling)",
     )
 
 

@@ -169,9 +169,9 @@ def contact_passes(
         if k > 0:
             gs = constraint_matrix(free_index, faces[seg], eta, normal, n_free)
             d_p = 2.0 * mass[part] / dt**2
-            # aim gap and a hair outside the surface (see step.SURFACE_MARGIN)
+            # aim a hair outside the surface, or at the gap (see step.contact_aim)
             target = motion_scale * (gs @ du_free) - motion_scale * (gs @ du_ref)
-            aim = margin * radius + gap
+            aim = gap if gap > 0.0 else margin * radius
             for q in range(k):
                 target[q] -= normal[q, 0] * (invasion[q, 0] + aim * normal[q, 0])
                 target[q] -= normal[q, 1] * (invasion[q, 1] + aim * normal[q, 1])

@@ -16,6 +16,18 @@ from sphfem.geometry import points_near, segment_ends
 from sphfem.solid.assembly import BandedCholesky
 
 SURFACE_MARGIN = 1e-3
+
+
+def contact_aim(radius, gap):
+    """How far outside the surface the contact puts an invader. Without a gap, a hair
+    (SURFACE_MARGIN radius) outside: the constraint holds along the normal of the segment
+    before it rotates, and the hair covers that second-order residue. With a gap, the gap
+    itself: the residue then stays in the gap, outside the solid, and a hair would kick
+    every resting particle off at hair / dt (the hydrostatic plate's column gained
+    1.6 J/m that way, and with the gap alone none)."""
+    return gap if gap > 0.0 else SURFACE_MARGIN * radius
+
+
 MAX_CONTACT_PASSES = 5
 INSIDE_TOLERANCE = 1e-4
 COMPILED_PASSES = True  # False: the NumPy reference path for frictionless contact too
@@ -131,9 +143,7 @@ def reference_passes(
         x = x_now + du_ref
         part, seg, eta, normal, invasion = find_invaders(pos_near, x, faces, radius, candidate, gap)
         candidate[part] = True
-        # aim gap and a hair (1e-3 radius) outside the surface: the constraint holds
-        # along the normal of the segment before it rotates, and the hair covers that
-        target = invasion + (SURFACE_MARGIN * radius + gap) * normal
+        target = invasion + contact_aim(radius, gap) * normal
         slip = None
         if no_slip:
             # t.(v_p + du_p/dt) = t.v_surface(t + dt), as a row in du_p and du_tau
@@ -193,7 +203,7 @@ def touch_rigid(
         pos[near], body.mesh.nodes, faces, radius, None, gap
     )
     part = near[part]
-    target = invasion + (SURFACE_MARGIN * radius + gap) * normal
+    target = invasion + contact_aim(radius, gap) * normal
     du = normal * np.einsum("ij,ij->i", normal, target)[:, None]
     if no_slip:
         tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
