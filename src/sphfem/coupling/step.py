@@ -16,6 +16,9 @@ from sphfem.geometry import points_near, segment_ends
 from sphfem.solid.assembly import BandedCholesky
 
 SURFACE_MARGIN = 1e-3
+MAX_CONTACT_PASSES = 5
+INSIDE_TOLERANCE = 1e-4
+COMPILED_PASSES = True  # False: the NumPy reference path for frictionless contact too
 
 
 def contact_aim(radius, gap):
@@ -26,11 +29,6 @@ def contact_aim(radius, gap):
     every resting particle off at hair / dt (the hydrostatic plate's column gained
     1.6 J/m that way, and with the gap alone none)."""
     return gap if gap > 0.0 else SURFACE_MARGIN * radius
-
-
-MAX_CONTACT_PASSES = 5
-INSIDE_TOLERANCE = 1e-4
-COMPILED_PASSES = True  # False: the NumPy reference path for frictionless contact too
 
 
 def solid_segments(body):
