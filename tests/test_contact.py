@@ -354,7 +354,8 @@ def test_contact_passes_settle_where_the_latest_invaders_alone_would_cycle():
     d = np.load(Path(__file__).parent / "data" / "cycling_contact_step.npz")
     args = [d[k] for k in ("pos", "x_now", "faces", "du_free", "known", "free", "free_index")]
     args += [d["c"], d["mass"], float(d["dt"]), float(d["theta"]), float(d["radius"])]
-    args += [float(d["margin"]), float(d["tolerance"]), int(d["max_passes"]), 20]
+    aim = float(d["margin"]) * float(d["radius"])  # captured without a gap: the hair
+    args += [aim, float(d["tolerance"]), int(d["max_passes"]), 20]
     part, du_p, du_tau, load, inside = contact_passes(*args)
     assert len(inside) == 0
     moved = d["pos"].copy()

@@ -113,13 +113,14 @@ def within_reach(clearance, keep, x, x_first, extra):
 @njit(cache=True)
 def contact_passes(
     pos, x_now, faces, du_free, known, free, free_index, c, mass, dt, theta, radius,
-    margin, tolerance, max_passes, max_active_set_iterations, gap=0.0,
+    aim, tolerance, max_passes, max_active_set_iterations, gap=0.0,
 ):  # fmt: skip
     """Frictionless contact of particles `pos` (those near the solid) with the solid.
 
     du_free: K^-1 rhs (the contact-free du_tau); known: the part of du independent of
     du_tau; free: full dof of each free dof; c: the banded factor of K^.
-    gap: the distance the contact holds particles off the surface (see step.py).
+    aim: how far outside the surface an invader is put (step.contact_aim); gap: the
+    distance within which an outside particle counts as an invader (see step.py).
     Returns (part, du_particles (k, 2), du_tau, contact load on the free dofs (the full
     2m/dt^2 force), indices of the particles left inside deeper than tolerance radius),
     particle indices into pos."""
@@ -169,9 +170,7 @@ def contact_passes(
         if k > 0:
             gs = constraint_matrix(free_index, faces[seg], eta, normal, n_free)
             d_p = 2.0 * mass[part] / dt**2
-            # aim a hair outside the surface, or at the gap (see step.contact_aim)
             target = motion_scale * (gs @ du_free) - motion_scale * (gs @ du_ref)
-            aim = gap if gap > 0.0 else margin * radius
             for q in range(k):
                 target[q] -= normal[q, 0] * (invasion[q, 0] + aim * normal[q, 0])
                 target[q] -= normal[q, 1] * (invasion[q, 1] + aim * normal[q, 1])
@@ -189,12 +188,10 @@ def contact_passes(
         # the moved particles (all candidates now) and those the solid's motion can reach
         sel = within_reach(clearance, candidate, x_new, x_first, slack)
         moved = pos[sel]
-        at = -np.ones(pos.shape[0], dtype=np.int64)
-        for r in range(sel.shape[0]):
-            at[sel[r]] = r
+        at = np.searchsorted(sel, part)  # sel is sorted and holds every candidate
         for q in range(k):
-            moved[at[part[q]], 0] += du_p[q, 0]
-            moved[at[part[q]], 1] += du_p[q, 1]
+            moved[at[q], 0] += du_p[q, 0]
+            moved[at[q], 1] += du_p[q, 1]
         again, _, _, _, left = find_invaders(moved, x_new, faces, radius)
         again = sel[again]
         # done when no particle is left inside, or only those just held by an active row

@@ -86,7 +86,7 @@ def advance_coupled(
     if COMPILED_PASSES and not no_slip and isinstance(factor, BandedCholesky):
         part, du_particles, du_structure, structure_load, inside = contact_passes(
             pos[near], x_now, faces, du_tau_free, known, asm.free, asm.free_index,
-            factor.c, mass[near], dt, th, radius, SURFACE_MARGIN, INSIDE_TOLERANCE,
+            factor.c, mass[near], dt, th, radius, contact_aim(radius, gap), INSIDE_TOLERANCE,
             MAX_CONTACT_PASSES, 20, gap,
         )  # fmt: skip
     else:

@@ -90,9 +90,11 @@ class Outputs:
             self.next_series = self._advance(t, self.next_series, self.series_dt)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
             for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
-                u = body.displacement()
                 snaps.write(
-                    t, body.mesh.nodes + u, {"displacement": u}, cells=("quad", body.mesh.elements)
+                    t,
+                    body.positions(),
+                    {"displacement": body.displacement()},
+                    cells=("quad", body.mesh.elements),
                 )
             self.next_snap = self._advance(t, self.next_snap, self.snap_dt)
             if self.sim.scheme is None:

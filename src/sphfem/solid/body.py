@@ -118,10 +118,9 @@ class SolidBody:
         if kin.omega == 0.0 and kin.alpha == 0.0:  # uniform: no Euler, centrifugal, Coriolis
             ux, uy = self.unit_body_loads
             return bx * ux + by * uy + self.static_load
-        x = self.mesh.nodes.copy()
-        v = np.zeros_like(x)
+        x, v = self.mesh.nodes, np.zeros_like(self.mesh.nodes)
         if self.state is not None:
-            x += s.asm.expand(self.state.u).reshape(-1, 2)
+            x = self.positions()
             v = s.asm.expand(self.state.v).reshape(-1, 2)
         b = np.zeros_like(x)
         add_body_forces_serial(b, x, v, bx, by, kin.omega, kin.alpha, *motion.pivot)
