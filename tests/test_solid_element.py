@@ -141,9 +141,10 @@ def test_static_solve_converges_on_a_stiff_cantilever():
     seed=st.integers(0, 2**31 - 1),
 )
 def test_banded_cholesky_factors_and_solves_an_spd_band_matrix(n, kd, seed):
-    """U^T U = A for a random SPD band matrix, and the solve meets A x = b, against NumPy's
-    dense algebra; a matrix that is not positive definite is refused."""
-    from sphfem.solid.assembly import BandedCholesky
+    """U^T U = A for a random SPD band matrix, the solve meets A x = b and the band's
+    product is A b, against NumPy's dense algebra; a matrix that is not positive definite
+    is refused."""
+    from sphfem.solid.assembly import BandedCholesky, band_matvec
 
     rng = np.random.default_rng(seed)
     kd = min(kd, n - 1)
@@ -164,6 +165,9 @@ def test_banded_cholesky_factors_and_solves_an_spd_band_matrix(n, kd, seed):
     assert np.allclose(u, np.linalg.cholesky(a).T, rtol=1e-12, atol=1e-12 * np.abs(u).max())
     b = rng.standard_normal(n)
     assert np.allclose(a @ factor.solve(b), b, rtol=1e-10, atol=1e-10 * np.abs(b).max())
+    # the product from the same storage (Wilson-theta's M v from the mass band)
+    scale = np.abs(a).sum(axis=1).max() * np.abs(b).max()
+    assert np.allclose(band_matvec(ab, b), a @ b, rtol=0, atol=1e-14 * scale)
     # K + c M given as its two band storages (as Wilson-theta's K^): the same factor
     shifted = BandedCholesky(0.5 * ab, 2.0, 0.25 * ab)
     assert np.allclose(shifted.c, factor.c, rtol=1e-14, atol=1e-14 * np.abs(u).max())

@@ -295,11 +295,11 @@ class Simulation:
     def advance(self, state, kin, vel_n, acc, drho, xsph, dt) -> FluidState:
         """From t_n to t_n + dt given the rates at t_n: integrate, contact with the solids,
         bounce wall touches (after the contact: a correction off a solid's face that meets
-        a wall may cross it by a hair), check, keep cell order."""
+        a wall may cross it by a hair), check, keep cell order. `acc` becomes the new
+        state's acc_prev, to which the contact adds its force (a copy cost 30 us a step)."""
         old_pos, kick = state.pos, 0.5 * (state.dt_prev + dt)
         state = self.integrate(state, acc, drho, xsph, dt, self.frame_power(state, kin, vel_n))
         if self.solids:
-            state.acc_prev = state.acc_prev.copy()  # the caller's acc stays as it was
             self.couple(state, kin, dt, old_pos, kick)
         tank = self.case.tank
         state.wall_reflections += reflect_into_tank(

@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 from scipy.sparse.linalg import splu
 
-from sphfem.solid.assembly import BandedCholesky
+from sphfem.solid.assembly import BandedCholesky, band_matvec
 from sphfem.solid.model import Structure
 
 
@@ -76,8 +76,8 @@ class WilsonTheta:
         k_band, f_int = s.tangent_band_and_force(s.asm.expand(st.u), st.modes)
         self._r_tau = load_t + th * (load_next - load_t)
         self._out_of_balance = self._r_tau - f_int  # a new array: f_int is a work array
-        rhs = self._out_of_balance + self.mass @ (
-            6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a)
+        rhs = self._out_of_balance + band_matvec(
+            s.mass_band, 6.0 / tau * st.v + 2.0 * st.a + mu * (2.0 * st.v + 0.5 * tau * st.a)
         )
         self._c_m = c_m
         return self._factor(k_band, c_m), rhs
@@ -122,7 +122,7 @@ class WilsonTheta:
             a_tau = 6.0 / tau**2 * du_tau - 6.0 / tau * st.v - 2.0 * st.a
             v_tau = 3.0 / tau * du_tau - 2.0 * st.v - 0.5 * tau * st.a
             k_band, f_it = s.tangent_band_and_force(s.asm.expand(st.u + du_tau), modes)
-            res = r_tau - f_it - self.mass @ (a_tau + mu * v_tau)
+            res = r_tau - f_it - band_matvec(s.mass_band, a_tau + mu * v_tau)
             if np.linalg.norm(res) <= self.tol * scale:
                 break
             corr = self._factor(k_band, c_m).solve(res)
