@@ -3,6 +3,7 @@
     python validation/antoci_gate.py [--out runs] [--spacing 0.0025]
     python validation/antoci_gate.py --young 12e6 7.8e6 6e6 5e6 4e6
     python validation/antoci_gate.py --young 7.8e6 --poisson 0.47 [--set scheme.alpha=0.02]
+        [--gap 0.00025]
 
 Runs examples/antoci_gate.toml with each coupling method into
 OUT/antoci_gate_<method> (or reads a finished run there), prints the peak and
@@ -19,7 +20,9 @@ docs/antoci_gate_young.png. It shows which stiffness the measurement implies;
 it does not change the example's material. `--poisson` sets the gate's Poisson ratio
 (SPHinXsys's gate: E = 7.8 MPa, nu = 0.47), and `--set KEY=VALUE`
 (repeatable; a dotted key of the case file, a TOML value) changes anything else, e.g.
-`--set scheme.delta_sph=0.0` or `--set fluid.sound_speed=30.0`. Each option given
+`--set scheme.delta_sph=0.0` or `--set fluid.sound_speed=30.0`; `--gap` hangs the
+gate's free end that far above the floor (default one spacing, as the example, also
+with `--spacing`; the 79 mm free length and the support above follow). Each option given
 goes into the run folder's name (`_nu0.47`, `_dx0.00125`, `_scheme.alpha0.02`), so
 a finished run is read back only for the settings it was run with; with any of them
 the figure goes into OUT instead of docs/.
@@ -72,14 +75,15 @@ def settings_tree(settings):
     return tomllib.loads("\n".join(f"{key} = {value}" for key, value in settings.items()))
 
 
-def run_suffix(spacing=None, poisson=None, settings=None):
+def run_suffix(spacing=None, poisson=None, settings=None, gap=None):
     """The run folder's name tail for the options given (empty for the example as is)."""
     tail = "" if poisson is None else f"_nu{poisson:g}"
     tail += "" if spacing is None else f"_dx{spacing:g}"
+    tail += "" if gap is None else f"_gap{gap:g}"
     return tail + "".join(f"_{k}{v}" for k, v in sorted((settings or {}).items()))
 
 
-def gate_case(spacing, method, young=None, poisson=None, settings=None):
+def gate_case(spacing, method, young=None, poisson=None, settings=None, gap=None):
     data = tomllib.loads((ROOT / "examples" / "antoci_gate.toml").read_text())
     data = merge(data, {"coupling": {"method": method}})
     if young is not None:
@@ -88,25 +92,28 @@ def gate_case(spacing, method, young=None, poisson=None, settings=None):
         data["solids"][0]["material"]["poisson"] = poisson
     if settings:
         data = merge(data, settings_tree(settings))
+    gate, wall = data["solids"]
     if spacing is not None:
-        # the gate hangs one spacing above the floor; the wall above follows its top
-        top = 0.079 + spacing
-        gate, wall = data["solids"]
         data = merge(data, {"resolution": {"spacing": spacing}})
-        gate |= {"base": [0.1025, top], "points": {"tip": [0.1025, spacing]}}
-        gate["elements_along"] = max(gate["elements_along"], round(0.079 / spacing))
-        wall |= {"base": [0.1025, top], "length": data["tank"]["height"] - top}
-        data["solids"] = [gate, wall]
+        gate["elements_along"] = max(gate["elements_along"], round(gate["length"] / spacing))
+        gap = spacing if gap is None else gap  # the example's gap is one spacing
+    if gap is not None:
+        # the gate (hanging down) that far above the floor, as long as before; the wall
+        # above follows its top
+        top = gap + gate["length"]
+        gate |= {"base": [gate["base"][0], top], "points": {"tip": [gate["base"][0], gap]}}
+        wall |= {"base": [wall["base"][0], top], "length": data["tank"]["height"] - top}
+    data["solids"] = [gate, wall]
     return case_from_dict(data, ROOT / "examples")
 
 
-def tip_history(folder, spacing, method, young=None, poisson=None, settings=None):
+def tip_history(folder, spacing, method, young=None, poisson=None, settings=None, gap=None):
     """(t, ux, uy) of the gate's free end, from `folder` (run there if not finished)."""
     status = folder / "status.json"
     if status.exists() and json.loads(status.read_text()).get("state") == "finished":
         print(f"{method}: reading the finished run in {folder}")
     else:
-        case = gate_case(spacing, method, young, poisson, settings)
+        case = gate_case(spacing, method, young, poisson, settings, gap)
         wall = time.perf_counter()
         res = Simulation(case).run(out=folder, force=status.exists())
         print(
@@ -125,10 +132,15 @@ def main():
     ap.add_argument("--young", type=float, nargs="+", help="material scan: E values [Pa]")
     ap.add_argument("--poisson", type=float, default=None, help="the gate's nu in the scan")
     ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="a case-file setting")
+    ap.add_argument("--gap", type=float, default=None, help="free end above the floor [m]")
     ap.add_argument("--method", choices=METHODS, default="contact", help="the scan's coupling")
     args = ap.parse_args()
     args.settings = parse_settings(args.set)
-    tail = run_suffix(args.spacing, args.poisson, args.settings)
+    if args.gap is not None and not 0.0 < args.gap < 0.16 - 0.079:
+        raise SystemExit(
+            f"--gap = {args.gap}: allowed 0 < gap < 0.081 m (the gate's top below the tank's)"
+        )
+    tail = run_suffix(args.spacing, args.poisson, args.settings, args.gap)
     # the docs' figures are those of the example as it is; other settings draw into OUT
     figures = ROOT / "docs" if not tail else args.out
     if args.young:
@@ -139,7 +151,13 @@ def main():
 
     runs = {
         m: tip_history(
-            args.out / f"antoci_gate_{m}{tail}", args.spacing, m, None, args.poisson, args.settings
+            args.out / f"antoci_gate_{m}{tail}",
+            args.spacing,
+            m,
+            None,
+            args.poisson,
+            args.settings,
+            args.gap,
         )
         for m in METHODS
     }
@@ -176,7 +194,7 @@ def young_scan(args, tail, figure):
     for k, young in enumerate(args.young):
         folder = args.out / f"antoci_gate_{args.method}_E{young:g}{tail}"
         t, ux, _ = tip_history(
-            folder, args.spacing, args.method, young, args.poisson, args.settings
+            folder, args.spacing, args.method, young, args.poisson, args.settings, args.gap
         )
         err = history_error(t, ux, te, ue)
         mean = float(np.interp(te[late], t, ux).mean())
