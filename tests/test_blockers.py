@@ -80,3 +80,55 @@ def test_blocker_lists_of_the_window_are_those_of_the_whole_grid(seed, n_seg, re
             assert np.isclose(clear[k], dist.min(), rtol=1e-12)
         else:
             assert clear[k] >= radius
+
+
+@given(seed=st.integers(0, 2**31 - 1), angle=st.floats(-0.8, 0.8))
+@settings(max_examples=12, deadline=None)
+def test_blocked_pairs_are_exactly_those_whose_line_of_sight_crosses_the_solid(seed, angle):
+    """A random cloud of water around a rotated 3 mm plate (thinner than h): the pair
+    loop's continuity rate equals sum_j m_j v_ij . grad W_ij over every pair within 2h
+    whose segment i-j crosses none of the plate's boundary segments, by brute force over
+    all pairs and segments. The pair loop tests only the pairs whose clearances allow a
+    crossing, against the segments near the particle (`particle_blockers`)."""
+    from sphfem.fluid.kernel import SUPPORT, kernel_dwdr
+    from sphfem.geometry import segment_ends
+    from sphfem.solid.mesh import plate_mesh
+
+    case = tank_case(scheme={"delta_sph": 0.0})
+    scheme = Simulation(case).scheme
+    h = case.h
+    rng = np.random.default_rng(seed)
+    # 2h clear of the walls: no mirror ghosts
+    pos = rng.uniform([0.11, 0.02], [0.19, 0.15], (700, 2))
+    vel = rng.normal(0.0, 0.1, (700, 2))
+    mass = np.full(700, 0.025)
+    rho = np.full(700, case.fluid.density)
+    mesh = plate_mesh((0.15, 0.03), 0.08, 0.003, 20, 2, (np.sin(-angle), np.cos(angle)))
+    seg = segment_ends(mesh.nodes, mesh.boundary)
+    fld = scheme.field(pos, vel, rho, mass)
+    assert fld.n_ghost == 0
+    _, drho, _ = scheme.rates(fld, seg)
+    i, j = np.nonzero(np.hypot(*(pos[:, None] - pos[None]).transpose(2, 0, 1)) < SUPPORT * h)
+    i, j = i[i != j], j[i != j]
+    # segments_cross of every pair with every segment (its test above), all at once
+    p1, p2 = pos[i][:, None], pos[j][:, None]
+    q1, q2 = seg[None, :, :2], seg[None, :, 2:]
+
+    def side(a, b, c):  # (b - a) x (c - a)
+        return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+            c[..., 0] - a[..., 0]
+        )
+
+    d1, d2 = side(q1, q2, p1), side(q1, q2, p2)
+    d3, d4 = side(p1, p2, q1), side(p1, p2, q2)
+    crossing = (d1 * d2 <= 0.0) & (d3 * d4 <= 0.0) & ~((d1 == 0.0) & (d2 == 0.0))
+    seen = ~crossing.any(axis=1)
+    assert (~seen).sum() > 500  # the test has pairs to block
+    i, j = i[seen], j[seen]
+    d = pos[i] - pos[j]
+    r = np.hypot(d[:, 0], d[:, 1])
+    dwdr = np.array([kernel_dwdr(x, h) for x in r])
+    term = mass[j] * np.einsum("ij,ij->i", vel[i] - vel[j], d) * dwdr / r
+    expected = np.bincount(i, weights=term, minlength=700)
+    scale = np.abs(expected).max()
+    assert np.allclose(drho, expected, rtol=1e-9, atol=1e-12 * scale)
