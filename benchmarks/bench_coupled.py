@@ -8,9 +8,10 @@ turns, `--repeats` rounds; prints the best round's wall ms per step, wall second
 simulated second, the share of the step in the fluid rates (blocked pairs and wall-particle terms
 included), in the solid (Wilson-theta: assembly, factorisation, solves, update)
 and in the contact and the rest (integration, walls, checks), and the couplings'
-overheads over the fluid-only tank, from the best rounds and from the medians (this
-shared machine's slow spells hit single rounds: the best round is the cost of the
-step, the median shows the spread); the last line is the paper's coupling's.
+overheads over the fluid-only tank, from the best rounds, from the medians and as the
+median of each round against the tank's round before it (this shared machine's slow
+spells hit single rounds: the best round is the cost of the step, the medians show the
+spread); the last line is the paper's coupling's.
 
     python benchmarks/bench_coupled.py [--settle 1.0] [--steps 100] [--repeats 15]
         [--threads 2] [--states DIR]
@@ -197,7 +198,14 @@ def main():
     ):
         over = per_step[case] / per_step["headline_tank"] - 1
         over_median = median[case] / median["headline_tank"] - 1
-        print(f"{label}_overhead_percent={100 * over:.1f} (medians: {100 * over_median:.1f})")
+        # each round's case against the tank's round just before it: a slow spell of some
+        # seconds hits both, where the best and the median rounds may come from different
+        # spells
+        paired = np.median(np.array(walls[case]) / np.array(walls["headline_tank"])) - 1
+        print(
+            f"{label}_overhead_percent={100 * over:.1f} (medians: {100 * over_median:.1f}, "
+            f"paired rounds' median: {100 * paired:.1f})"
+        )
 
 
 if __name__ == "__main__":
