@@ -32,6 +32,7 @@ import argparse
 import json
 import time
 import tomllib
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
@@ -75,24 +76,35 @@ def settings_tree(settings):
     return tomllib.loads("\n".join(f"{key} = {value}" for key, value in settings.items()))
 
 
-def run_suffix(spacing=None, poisson=None, settings=None, gap=None):
-    """The run folder's name tail for the options given (empty for the example as is)."""
-    tail = "" if poisson is None else f"_nu{poisson:g}"
-    tail += "" if spacing is None else f"_dx{spacing:g}"
-    tail += "" if gap is None else f"_gap{gap:g}"
-    return tail + "".join(f"_{k}{v}" for k, v in sorted((settings or {}).items()))
+@dataclass(frozen=True)
+class Variant:
+    """The example as changed by the options (None, or empty: as the example)."""
+
+    spacing: float | None = None
+    poisson: float | None = None
+    settings: dict = field(default_factory=dict)  # dotted key: TOML value text
+    gap: float | None = None
+
+    def suffix(self):
+        """The run folder's name tail (empty for the example as is)."""
+        tail = "" if self.poisson is None else f"_nu{self.poisson:g}"
+        tail += "" if self.spacing is None else f"_dx{self.spacing:g}"
+        tail += "" if self.gap is None else f"_gap{self.gap:g}"
+        return tail + "".join(f"_{k}{v}" for k, v in sorted(self.settings.items()))
 
 
-def gate_case(spacing, method, young=None, poisson=None, settings=None, gap=None):
+def gate_case(variant, method, young=None):
+    """The example as `variant` changes it, coupled by `method`, with the gate's E `young`."""
     data = tomllib.loads((ROOT / "examples" / "antoci_gate.toml").read_text())
     data = merge(data, {"coupling": {"method": method}})
     if young is not None:
         data["solids"][0]["material"]["young"] = young
-    if poisson is not None:
-        data["solids"][0]["material"]["poisson"] = poisson
-    if settings:
-        data = merge(data, settings_tree(settings))
+    if variant.poisson is not None:
+        data["solids"][0]["material"]["poisson"] = variant.poisson
+    if variant.settings:
+        data = merge(data, settings_tree(variant.settings))
     gate, wall = data["solids"]
+    gap, spacing = variant.gap, variant.spacing
     if spacing is not None:
         data = merge(data, {"resolution": {"spacing": spacing}})
         gate["elements_along"] = max(gate["elements_along"], round(gate["length"] / spacing))
@@ -107,13 +119,13 @@ def gate_case(spacing, method, young=None, poisson=None, settings=None, gap=None
     return case_from_dict(data, ROOT / "examples")
 
 
-def tip_history(folder, spacing, method, young=None, poisson=None, settings=None, gap=None):
+def tip_history(folder, variant, method, young=None):
     """(t, ux, uy) of the gate's free end, from `folder` (run there if not finished)."""
     status = folder / "status.json"
     if status.exists() and json.loads(status.read_text()).get("state") == "finished":
         print(f"{method}: reading the finished run in {folder}")
     else:
-        case = gate_case(spacing, method, young, poisson, settings, gap)
+        case = gate_case(variant, method, young)
         wall = time.perf_counter()
         res = Simulation(case).run(out=folder, force=status.exists())
         print(
@@ -135,32 +147,21 @@ def main():
     ap.add_argument("--gap", type=float, default=None, help="free end above the floor [m]")
     ap.add_argument("--method", choices=METHODS, default="contact", help="the scan's coupling")
     args = ap.parse_args()
-    args.settings = parse_settings(args.set)
     if args.gap is not None and not 0.0 < args.gap < 0.16 - 0.079:
         raise SystemExit(
             f"--gap = {args.gap}: allowed 0 < gap < 0.081 m (the gate's top below the tank's)"
         )
-    tail = run_suffix(args.spacing, args.poisson, args.settings, args.gap)
+    variant = Variant(args.spacing, args.poisson, parse_settings(args.set), args.gap)
+    tail = variant.suffix()
     # the docs' figures are those of the example as it is; other settings draw into OUT
     figures = ROOT / "docs" if not tail else args.out
     if args.young:
         name = tail + ("" if args.method == "contact" else f"_{args.method}")
         where = ROOT / "docs" if not name else args.out
-        return young_scan(args, tail, args.figure or where / f"antoci_gate_young{name}.png")
+        return young_scan(args, variant, args.figure or where / f"antoci_gate_young{name}.png")
     args.figure = args.figure or figures / f"antoci_gate{tail}.png"
 
-    runs = {
-        m: tip_history(
-            args.out / f"antoci_gate_{m}{tail}",
-            args.spacing,
-            m,
-            None,
-            args.poisson,
-            args.settings,
-            args.gap,
-        )
-        for m in METHODS
-    }
+    runs = {m: tip_history(args.out / f"antoci_gate_{m}{tail}", variant, m) for m in METHODS}
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for ax, comp in ((axes[0], "x"), (axes[1], "y")):
         te, ue = read_reference(DATA / f"antoci2007_exp_tip_{comp}.dat")
@@ -184,7 +185,7 @@ def main():
     print(f"wrote {args.figure}")
 
 
-def young_scan(args, tail, figure):
+def young_scan(args, variant, figure):
     """The coupling args.method with each E of args.young: peak and late mean vs experiment."""
     te, ue = read_reference(DATA / "antoci2007_exp_tip_x.dat")
     late = (te >= LATE[0]) & (te <= LATE[1])
@@ -192,10 +193,8 @@ def young_scan(args, tail, figure):
     ax.plot(te, 1e3 * ue, "ko", label="experiment (Antoci et al. 2007)")
     nu = "" if args.poisson is None else f", nu = {args.poisson:g}"
     for k, young in enumerate(args.young):
-        folder = args.out / f"antoci_gate_{args.method}_E{young:g}{tail}"
-        t, ux, _ = tip_history(
-            folder, args.spacing, args.method, young, args.poisson, args.settings, args.gap
-        )
+        folder = args.out / f"antoci_gate_{args.method}_E{young:g}{variant.suffix()}"
+        t, ux, _ = tip_history(folder, variant, args.method, young)
         err = history_error(t, ux, te, ue)
         mean = float(np.interp(te[late], t, ux).mean())
         print(
