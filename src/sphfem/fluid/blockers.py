@@ -46,6 +46,14 @@ def segment_clear_of_box(seg, k, lox, hix, loy, hiy):
     )
 
 
+@njit(cache=True, inline="always")
+def _grid_cell(w, window, nx):
+    """The cell of the nx-wide grid that is cell w of the block `window` (i_off, j_off,
+    wnx, wny), both numbered row by row."""
+    i_off, j_off, wnx, _ = window
+    return (w // wnx + j_off) * nx + w % wnx + i_off
+
+
 @njit(cache=True)
 def particle_blockers(pos, cell_start, nx, seg, seg_list, seg_start, window, radius):
     """Per point (sorted into the nx-wide grid's cells, cell_start as the neighbour
@@ -57,7 +65,7 @@ def particle_blockers(pos, cell_start, nx, seg, seg_list, seg_start, window, rad
     below radius and at least radius above it, as the test d_i + d_j <= r_ij of pairs
     shorter than radius needs."""
     n = pos.shape[0]
-    i_off, j_off, wnx, wny = window
+    wnx, wny = window[2], window[3]
     clearance = np.full(n, np.inf)
     begin = np.zeros(n, dtype=np.int64)
     end = np.zeros(n, dtype=np.int64)
@@ -67,7 +75,7 @@ def particle_blockers(pos, cell_start, nx, seg, seg_list, seg_start, window, rad
         inv_len2[s] = 1.0 / e2 if e2 > 0.0 else 0.0
     size = 0  # room for every listed segment of every point in a listed cell
     for w in range(wnx * wny):
-        c = (w // wnx + j_off) * nx + w % wnx + i_off  # the window's cell w in the grid
+        c = _grid_cell(w, window, nx)
         size += (cell_start[c + 1] - cell_start[c]) * (seg_start[w + 1] - seg_start[w])
     near = np.empty(size, dtype=np.int64)
     r2 = radius * radius
@@ -75,7 +83,7 @@ def particle_blockers(pos, cell_start, nx, seg, seg_list, seg_start, window, rad
     for w in range(wnx * wny):
         if seg_start[w + 1] == seg_start[w]:
             continue
-        c = (w // wnx + j_off) * nx + w % wnx + i_off
+        c = _grid_cell(w, window, nx)
         for k in range(cell_start[c], cell_start[c + 1]):
             px, py = pos[k, 0], pos[k, 1]
             begin[k] = m
