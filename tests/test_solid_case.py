@@ -86,6 +86,35 @@ def test_solid_only_case_needs_a_time_step_and_a_plate_inside_the_tank():
         case_from_dict(bad)
 
 
+def test_a_point_off_its_plate_and_plates_that_overlap_are_named():
+    """A point or point load goes to the nearest node, so one off the plate would record
+    or load a node far from it; solids have no contact with each other, so they may
+    touch but not overlap."""
+    good = baffle_case().model_dump(mode="json")
+    bad = json.loads(json.dumps(good))
+    bad["solids"][0]["points"]["tip"] = [0.15, L + 0.05]
+    with pytest.raises(
+        CaseError, match=r"solids\[0\]\.points\.tip = \[0\.15, 0\.13\]: 0\.05 m off"
+    ):
+        case_from_dict(bad)
+    bad = json.loads(json.dumps(good))
+    bad["solids"][0]["loads"][0]["at"] = [0.15 + 0.01, L]
+    with pytest.raises(CaseError, match=r"solids\[0\]\.loads\[0\]\.at = .*: 0\.0085 m off"):
+        case_from_dict(bad)
+    # within half an element of the plate (a rounded coordinate) is on it
+    near = json.loads(json.dumps(good))
+    near["solids"][0]["points"]["tip"] = [0.15, L + 1e-5]
+    case_from_dict(near)
+    second = dict(good["solids"][0], name="top", points={}, loads=[], length=0.05)
+    on_tip = json.loads(json.dumps(good))
+    on_tip["solids"].append(dict(second, base=[0.15, L]))  # standing on the tip: touching
+    case_from_dict(on_tip)
+    crossing = json.loads(json.dumps(good))
+    crossing["solids"].append(dict(second, base=[0.125, 0.04], direction=[1.0, 0.0]))
+    with pytest.raises(CaseError, match=r"solids\[1\] \(top\) overlaps solids\[0\] \(baffle\)"):
+        case_from_dict(crossing)
+
+
 def test_a_solid_leaving_the_tank_stops_the_run_saying_where():
     """Solids have no contact with the tank's walls, so a node past one stops the run. A
     free plate (clamp = "none") dropped from 10 mm falls freely (Wilson-theta integrates a

@@ -328,20 +328,68 @@ def _solid_problems(case) -> list[str]:
     if len(set(names)) != len(names):
         problems.append(f"solids: names must be unique, got {names}")
     for k, s in enumerate(case.solids):
-        d = np.asarray(s.direction) / math.hypot(*s.direction)
-        n = np.array([-d[1], d[0]])
-        corners = [
-            np.asarray(s.base) + a * s.length * d + b * 0.5 * s.thickness * n
-            for a in (0, 1)
-            for b in (-1, 1)
-        ]
-        if any(not (-1e-12 <= c[0] <= L + 1e-12 and -1e-12 <= c[1] <= H + 1e-12) for c in corners):
+        if any(
+            not (-1e-12 <= c[0] <= L + 1e-12 and -1e-12 <= c[1] <= H + 1e-12)
+            for c in _plate_corners(s)
+        ):
             problems.append(
                 f"solids[{k}] ({s.name}): the plate leaves the tank [0, {L}] x [0, {H}]"
             )
         if s.thickness > s.length:
             problems.append(f"solids[{k}].thickness = {s.thickness}: larger than its length")
+        # a point or a point load goes to the node nearest to it: one off the plate would
+        # silently record or load a node far from where it was asked for
+        reach = 0.5 * min(s.length / s.elements_along, s.thickness / s.elements_through)
+        named = [(f"points.{name}", at) for name, at in s.points.items()]
+        named += [(f"loads[{j}].at", ld.at) for j, ld in enumerate(s.loads) if ld.type == "point"]
+        for field, at in named:
+            off = _distance_to_plate(s, at)
+            if off > reach:
+                problems.append(
+                    f"solids[{k}].{field} = {list(at)}: {off:.3g} m off the plate; allowed: "
+                    f"on it, within {reach:.3g} m (half an element)"
+                )
+    # the contact acts between water and solids, not between solids: they may touch
+    # (a gate hanging from its support), not overlap
+    for k, a in enumerate(case.solids):
+        for j, b in enumerate(case.solids[:k]):
+            if _plates_overlap(a, b):
+                problems.append(
+                    f"solids[{k}] ({a.name}) overlaps solids[{j}] ({b.name}): solids may "
+                    "touch but not overlap (there is no contact between solids)"
+                )
     return problems
+
+
+def _plate_axes(s):
+    """(base, unit vector along the plate, unit normal) of a solid plate."""
+    d = np.asarray(s.direction, dtype=float) / math.hypot(*s.direction)
+    return np.asarray(s.base, dtype=float), d, np.array([-d[1], d[0]])
+
+
+def _plate_corners(s):
+    base, d, n = _plate_axes(s)
+    return [base + a * s.length * d + b * 0.5 * s.thickness * n for a in (0, 1) for b in (-1, 1)]
+
+
+def _distance_to_plate(s, point):
+    """Distance from `point` to the plate's rectangle (0 on or inside it)."""
+    base, d, n = _plate_axes(s)
+    rel = np.asarray(point, dtype=float) - base
+    along, across = rel @ d, abs(rel @ n)
+    return math.hypot(max(0.0, -along, along - s.length), max(0.0, across - 0.5 * s.thickness))
+
+
+def _plates_overlap(a, b):
+    """Whether two plates share area (separating axes: the rectangles' four edge
+    directions); touching along an edge or at a corner is not overlap."""
+    ca, cb = np.array(_plate_corners(a)), np.array(_plate_corners(b))
+    tol = 1e-9 * max(a.length, b.length)
+    for axis in (*_plate_axes(a)[1:], *_plate_axes(b)[1:]):
+        pa, pb = ca @ axis, cb @ axis
+        if min(pa.max(), pb.max()) - max(pa.min(), pb.min()) <= tol:
+            return False
+    return True
 
 
 def _record_problems(rec: Record, where: str, end_time: float) -> list[str]:
