@@ -276,6 +276,12 @@ class Case(Strict):
                 problems.append(
                     f"probes.pressure.{name} = {[x, y]}: outside the tank [0, {L}] x [0, {H}]"
                 )
+            for k, s in enumerate(self.solids):
+                if _depth_inside(s, (x, y)) > 1e-9 * s.length:
+                    problems.append(
+                        f"probes.pressure.{name} = {[x, y]}: inside solids[{k}] ({s.name}); "
+                        "allowed: in the water or on a solid's face"
+                    )
         for name, x in self.probes.surface.items():
             if not 0 <= x <= L:
                 problems.append(
@@ -378,6 +384,14 @@ def _distance_to_plate(s, point):
     rel = np.asarray(point, dtype=float) - base
     along, across = rel @ d, abs(rel @ n)
     return math.hypot(max(0.0, -along, along - s.length), max(0.0, across - 0.5 * s.thickness))
+
+
+def _depth_inside(s, point):
+    """How deep `point` lies inside the plate (0 or less: on its boundary or outside)."""
+    base, d, n = _plate_axes(s)
+    rel = np.asarray(point, dtype=float) - base
+    along, across = rel @ d, abs(rel @ n)
+    return min(along, s.length - along, 0.5 * s.thickness - across)
 
 
 def _plates_overlap(a, b):

@@ -520,13 +520,13 @@ class Simulation:
             "closest_pair": self.scheme.closest_pair(fld),
             "wall_reflections": state.wall_reflections,
         }
-        for name, p in zip(
-            self.case.probes.pressure, self.scheme.pressure(fld, self.pressure_points), strict=True
-        ):
+        # the probes do not see across a solid, as the SPH pairs do not
+        blockers = np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
+        pressures = self.scheme.pressure(fld, self.pressure_points, blockers)
+        for name, p in zip(self.case.probes.pressure, pressures, strict=True):
             row[f"p_{name}"] = p
-        for name, e in zip(
-            self.case.probes.surface, self.scheme.surface(fld, self.surface_x), strict=True
-        ):
+        heights = self.scheme.surface(fld, self.surface_x, blockers)
+        for name, e in zip(self.case.probes.surface, heights, strict=True):
             row[f"eta_{name}"] = e
         return row
 

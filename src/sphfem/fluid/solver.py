@@ -15,7 +15,7 @@ from sphfem.fluid.eos import GAMMA
 from sphfem.fluid.equations import allocate_rates, pair_rates
 from sphfem.fluid.kernel import SUPPORT
 from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
-from sphfem.fluid.probes import pressure_at, surface_at
+from sphfem.fluid.probes import pressure_at, scan_start, surface_at
 from sphfem.fluid.walls import mirror_ghosts
 
 
@@ -240,7 +240,8 @@ class FluidScheme:
         """The smallest distance between two fluid particles (inf beyond 2h)."""
         return float(closest_pair(f.pos, f.order, f.n_fluid, f.cell_start, *self.grid.search))
 
-    def pressure(self, f: ParticleField, points):
+    def pressure(self, f: ParticleField, points, blockers=None):
+        """Pressure at each point (probes.pressure_at); `blockers`: as in `rates`."""
         g = self.grid
         pts = np.asarray(points, dtype=float).reshape(-1, 2)
         return pressure_at(
@@ -253,13 +254,18 @@ class FluidScheme:
             f.cell_start,
             *g.search,
             self.p.h,
+            self._blocking(blockers),
         )
 
-    def surface(self, f: ParticleField, xs):
+    def surface(self, f: ParticleField, xs, blockers=None):
+        """Free-surface elevation at each x (probes.surface_at); `blockers`: as in `rates`:
+        where one meets the vertical line x, the scan starts above it."""
         g = self.grid
         xs = np.asarray(xs, dtype=float).ravel()
+        real = np.zeros((0, 4)) if blockers is None else np.asarray(blockers, dtype=float)
         return surface_at(
             xs,
+            scan_start(xs, real, self.p.h),
             self.p.tank_height,
             0.25 * self.p.dx,
             f.pos,
@@ -268,3 +274,10 @@ class FluidScheme:
             *g.search,
             self.p.h,
         )
+
+    def _blocking(self, blockers):
+        """The segments a probe may not see across: the solids' and their mirror images
+        (the ghosts are mirror images too), or none."""
+        if blockers is None or len(blockers) == 0:
+            return np.zeros((0, 4))
+        return self._with_mirror_images(np.asarray(blockers, dtype=float))
