@@ -8,15 +8,19 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import meshio  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 
 
 def plot_run(folder, columns=None) -> list[Path]:
+    """series.png (by default the free-surface probes and the solids' recorded points'
+    horizontal displacement) and particles.png (the last snapshot's particles by
+    pressure, with the solids as that snapshot has them)."""
     folder = Path(folder)
     written = []
     with h5py.File(folder / "series.h5", "r") as f:
         t = f["t"][:]
         if not columns:
-            columns = [c for c in f if c.startswith("eta_")] or ["kinetic"]
+            columns = [c for c in f if c.startswith("eta_") or "_ux_" in c] or ["kinetic"]
         fig, axes = plt.subplots(
             len(columns), 1, figsize=(8, 2.2 * len(columns)), sharex=True, squeeze=False
         )
@@ -44,6 +48,14 @@ def plot_run(folder, columns=None) -> list[Path]:
             linewidths=0,
         )
         fig.colorbar(sc, ax=ax, label="pressure [Pa]")
+        # the solids' deformed meshes of the same snapshot (fluid_00012.vtu: solid_*_00012.vtu)
+        number = snaps[-1].name.removeprefix("fluid")
+        for solid in sorted((folder / "snapshots").glob(f"solid_*{number}")):
+            mesh = meshio.read(solid)
+            quads = [mesh.points[c, :2] for block in mesh.cells for c in block.data]
+            ax.add_collection(
+                PolyCollection(quads, facecolors="0.75", edgecolors="0.35", linewidths=0.2)
+            )
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
