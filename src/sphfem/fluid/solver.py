@@ -262,10 +262,9 @@ class FluidScheme:
         where one meets the vertical line x, the scan starts above it."""
         g = self.grid
         xs = np.asarray(xs, dtype=float).ravel()
-        real = np.zeros((0, 4)) if blockers is None else np.asarray(blockers, dtype=float)
         return surface_at(
             xs,
-            scan_start(xs, real, self.p.h),
+            scan_start(xs, self._blocking(blockers), self.p.h),
             self.p.tank_height,
             0.25 * self.p.dx,
             f.pos,
@@ -275,9 +274,11 @@ class FluidScheme:
             self.p.h,
         )
 
-    def _blocking(self, blockers):
-        """The segments a probe may not see across: the solids' and their mirror images
-        (the ghosts are mirror images too), or none."""
+    @staticmethod
+    def _blocking(blockers):
+        """The segments a probe may not see across, (n, 4). The probes fit fluid particles
+        only, never ghosts, so the solids' mirror images (outside the tank) are not needed:
+        no line between two points in the tank crosses them."""
         if blockers is None or len(blockers) == 0:
             return np.zeros((0, 4))
-        return self._with_mirror_images(np.asarray(blockers, dtype=float))
+        return np.ascontiguousarray(blockers, dtype=float)
