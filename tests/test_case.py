@@ -3,8 +3,10 @@
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 from sphfem.case import CaseError, load_case
+from sphfem.cli import app
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -93,3 +95,36 @@ def test_missing_case_file():
 def test_examples_are_valid(path):
     case = load_case(path)
     assert case.end_time > 0
+
+
+def test_command_line_settings_change_the_case_and_name_their_mistakes():
+    """`--set KEY=VALUE` (sphfem run, sphfem check): a dotted path through tables and arrays
+    of tables, a TOML value; the rest of the case stays as the file has it."""
+    gate = EXAMPLES / "antoci_gate.toml"
+    case = load_case(
+        gate,
+        settings=[
+            "solids.0.material.young=6e6",
+            "end_time=0.1",
+            'solids.0.material.plane="stress"',
+        ],
+    )
+    assert (case.solids[0].material.young, case.end_time) == (6e6, 0.1)
+    assert case.solids[0].material.plane == "stress"
+    as_file = load_case(gate)
+    assert case.solids[1] == as_file.solids[1] and case.fluid == as_file.fluid
+    for setting, message in (
+        (
+            "solids.2.length=0.1",
+            r"--set solids\.2\.length: solids holds 2 entries, allowed indices 0 to 1",
+        ),
+        ("end_time", r"--set takes KEY=VALUE"),
+        ("end_time=soon", r"--set end_time: 'soon' is not a TOML value"),
+        ("end_time.unit=1", r"--set end_time\.unit: end_time is a value, not a table"),
+        ("solids.0.material.yung=1e6", r"solids\[0\]\.material\.yung: unknown key"),
+        ("end_time=-1", r"end_time: Input should be greater than 0"),
+    ):
+        with pytest.raises(CaseError, match=message):
+            load_case(gate, settings=[setting])
+    res = CliRunner().invoke(app, ["check", str(gate), "--set", "solids.0.material.young=6e6"])
+    assert res.exit_code == 0 and "young = 6000000.0" in res.output

@@ -42,12 +42,13 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from sphfem.case import case_from_dict, merge  # noqa: E402
+from sphfem.case import CaseError, apply_settings, case_from_dict, merge  # noqa: E402
 from sphfem.metrics import history_error, read_reference  # noqa: E402
 from sphfem.simulation import Simulation  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data"  # copies of ../shared/reference/antoci2007_*.dat
+EXAMPLE = ROOT / "examples" / "antoci_gate.toml"
 METHODS = ("contact", "wall_particles")
 LABELS = {"contact": "contact (the paper's coupling)", "wall_particles": "wall particles + contact"}
 
@@ -56,8 +57,8 @@ LATE = (0.24, 0.36)  # s: the measured gate moves slowly here
 
 
 def parse_settings(items):
-    """{dotted key: value text} of `--set KEY=VALUE` items, checked to read as TOML (whose
-    dotted keys `settings_tree` turns into the case's nested tables)."""
+    """{dotted key: value text} of `--set KEY=VALUE` items (the command line's --set,
+    `sphfem.case.apply_settings`), checked on the example before any run."""
     out = {}
     for item in items or ():
         key, sep, value = (part.strip() for part in item.partition("="))
@@ -65,15 +66,15 @@ def parse_settings(items):
             raise SystemExit(f"--set takes KEY=VALUE (a dotted key of the case file), not {item!r}")
         out[key] = value
     try:
-        settings_tree(out)
-    except tomllib.TOMLDecodeError as err:
-        raise SystemExit(f"--set: {sorted(out.items())} do not read as TOML ({err})") from None
+        apply_settings(tomllib.loads(EXAMPLE.read_text()), setting_items(out))
+    except CaseError as err:
+        raise SystemExit(str(err)) from None
     return out
 
 
-def settings_tree(settings):
-    """The nested tables of the settings, for `merge`: TOML reads "a.b = v" as {a: {b: v}}."""
-    return tomllib.loads("\n".join(f"{key} = {value}" for key, value in settings.items()))
+def setting_items(settings):
+    """The KEY=VALUE texts of a {dotted key: value text} dict."""
+    return [f"{key}={value}" for key, value in settings.items()]
 
 
 @dataclass(frozen=True)
@@ -95,14 +96,14 @@ class Variant:
 
 def gate_case(variant, method, young=None):
     """The example as `variant` changes it, coupled by `method`, with the gate's E `young`."""
-    data = tomllib.loads((ROOT / "examples" / "antoci_gate.toml").read_text())
+    data = tomllib.loads(EXAMPLE.read_text())
     data = merge(data, {"coupling": {"method": method}})
     if young is not None:
         data["solids"][0]["material"]["young"] = young
     if variant.poisson is not None:
         data["solids"][0]["material"]["poisson"] = variant.poisson
     if variant.settings:
-        data = merge(data, settings_tree(variant.settings))
+        data = apply_settings(data, setting_items(variant.settings))
     gate, wall = data["solids"]
     gap, spacing = variant.gap, variant.spacing
     if spacing is not None:

@@ -6,6 +6,7 @@ must lie inside the tank) and returns a `Case`. Errors come as one `CaseError`
 whose message names each offending field and the allowed range.
 """
 
+import copy
 import math
 import tomllib
 from pathlib import Path
@@ -439,8 +440,9 @@ def case_from_dict(data: dict, base_dir: Path | str | None = None, source: str =
         raise CaseError(_format_errors(exc, source)) from None
 
 
-def load_case(path: str | Path, overrides: dict | None = None) -> Case:
-    """Read and validate a TOML case file. `overrides` are merged on top (nested dicts)."""
+def load_case(path: str | Path, overrides: dict | None = None, settings=None) -> Case:
+    """Read and validate a TOML case file. `overrides` are merged on top (nested dicts),
+    then `settings` (KEY=VALUE texts, see `apply_settings`) applied."""
     path = Path(path)
     if not path.is_file():
         raise CaseError(f"case file not found: {path}")
@@ -450,7 +452,44 @@ def load_case(path: str | Path, overrides: dict | None = None) -> Case:
         raise CaseError(f"invalid case {path}: not valid TOML: {exc}") from None
     if overrides:
         data = merge(data, overrides)
+    if settings:
+        data = apply_settings(data, settings)
     return case_from_dict(data, base_dir=path.parent, source=str(path))
+
+
+def apply_settings(data: dict, settings) -> dict:
+    """The case data with KEY=VALUE settings applied (the command line's --set), as new
+    data. KEY is a dotted path through the case's tables and arrays of tables
+    (solids.0.material.young), VALUE a TOML value (1e9, "stress", [0.1, 0.2]). A key
+    that the case does not know is left for the validation to name."""
+    out = copy.deepcopy(data)
+    for item in settings:
+        key, sep, text = (part.strip() for part in item.partition("="))
+        if not sep or not key:
+            raise CaseError(f"--set takes KEY=VALUE (a dotted key of the case file), not {item!r}")
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError as exc:
+            raise CaseError(f"--set {key}: {text!r} is not a TOML value ({exc})") from None
+        parts = key.split(".")
+        node = out
+        for depth, part in enumerate(parts):
+            where = ".".join(parts[:depth]) or "the case"
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise CaseError(
+                        f"--set {key}: {where} holds {len(node)} "
+                        f"{'entry' if len(node) == 1 else 'entries'}, allowed indices "
+                        f"0 to {len(node) - 1}"
+                    )
+                part = int(part)
+            elif not isinstance(node, dict):
+                raise CaseError(f"--set {key}: {where} is a value, not a table")
+            if depth == len(parts) - 1:
+                node[part] = value
+            else:
+                node = node[part] if isinstance(node, list) else node.setdefault(part, {})
+    return out
 
 
 def merge(base: dict, extra: dict) -> dict:

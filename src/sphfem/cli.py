@@ -29,9 +29,12 @@ class StepRate(ProgressColumn):
         return Text(f"{rate:,.0f} steps/s", style="cyan")
 
 
-def _load(case_file: Path):
+SETTING_HELP = "KEY=VALUE: a case setting changed for this run (e.g. solids.0.material.young=1e9)"
+
+
+def _load(case_file: Path, settings=None):
     try:
-        return load_case(case_file)
+        return load_case(case_file, settings=settings)
     except CaseError as exc:
         console.print(f"[red]error:[/red] {exc}", markup=True, highlight=False)
         raise typer.Exit(2) from None
@@ -47,9 +50,10 @@ def run(
     ] = False,
     threads: Annotated[int, typer.Option(help="Numba threads (0 = all cores)", min=0)] = 0,
     quiet: Annotated[bool, typer.Option(help="no progress bar")] = False,
+    settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
 ):
-    """Run a case and write its results to OUT."""
-    case = _load(case_file)
+    """Run a case and write its results to OUT (the case as run: OUT/case.toml)."""
+    case = _load(case_file, settings)
     if threads:
         import numba
 
@@ -111,11 +115,14 @@ def run(
 
 
 @app.command()
-def check(case_file: Annotated[Path, typer.Argument(help="case file (TOML)")]):
+def check(
+    case_file: Annotated[Path, typer.Argument(help="case file (TOML)")],
+    settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
+):
     """Validate a case file and print it with every default filled in."""
     import tomli_w
 
-    case = _load(case_file)
+    case = _load(case_file, settings)
     typer.echo(tomli_w.dumps(case.resolved()))
 
 
