@@ -42,7 +42,13 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from sphfem.case import CaseError, apply_settings, case_from_dict, merge  # noqa: E402
+from sphfem.case import (  # noqa: E402
+    CaseError,
+    apply_settings,
+    case_from_dict,
+    merge,
+    split_setting,
+)
 from sphfem.metrics import history_error, read_reference  # noqa: E402
 from sphfem.simulation import Simulation  # noqa: E402
 
@@ -59,13 +65,8 @@ LATE = (0.24, 0.36)  # s: the measured gate moves slowly here
 def parse_settings(items):
     """{dotted key: value text} of `--set KEY=VALUE` items (the command line's --set,
     `sphfem.case.apply_settings`), checked on the example before any run."""
-    out = {}
-    for item in items or ():
-        key, sep, value = (part.strip() for part in item.partition("="))
-        if not sep or not key:
-            raise SystemExit(f"--set takes KEY=VALUE (a dotted key of the case file), not {item!r}")
-        out[key] = value
     try:
+        out = dict(split_setting(item) for item in items or ())
         apply_settings(tomllib.loads(EXAMPLE.read_text()), setting_items(out))
     except CaseError as err:
         raise SystemExit(str(err)) from None

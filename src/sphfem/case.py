@@ -379,19 +379,22 @@ def _plate_corners(s):
     return [base + a * s.length * d + b * 0.5 * s.thickness * n for a in (0, 1) for b in (-1, 1)]
 
 
-def _distance_to_plate(s, point):
-    """Distance from `point` to the plate's rectangle (0 on or inside it)."""
+def _plate_coordinates(s, point):
+    """(along the plate from its base, distance across from its mid-line) of `point`."""
     base, d, n = _plate_axes(s)
     rel = np.asarray(point, dtype=float) - base
-    along, across = rel @ d, abs(rel @ n)
+    return rel @ d, abs(rel @ n)
+
+
+def _distance_to_plate(s, point):
+    """Distance from `point` to the plate's rectangle (0 on or inside it)."""
+    along, across = _plate_coordinates(s, point)
     return math.hypot(max(0.0, -along, along - s.length), max(0.0, across - 0.5 * s.thickness))
 
 
 def _depth_inside(s, point):
     """How deep `point` lies inside the plate (0 or less: on its boundary or outside)."""
-    base, d, n = _plate_axes(s)
-    rel = np.asarray(point, dtype=float) - base
-    along, across = rel @ d, abs(rel @ n)
+    along, across = _plate_coordinates(s, point)
     return min(along, s.length - along, 0.5 * s.thickness - across)
 
 
@@ -457,6 +460,14 @@ def load_case(path: str | Path, overrides: dict | None = None, settings=None) ->
     return case_from_dict(data, base_dir=path.parent, source=str(path))
 
 
+def split_setting(item: str) -> tuple[str, str]:
+    """(dotted key, value text) of one KEY=VALUE setting."""
+    key, sep, text = (part.strip() for part in item.partition("="))
+    if not sep or not key:
+        raise CaseError(f"--set takes KEY=VALUE (a dotted key of the case file), not {item!r}")
+    return key, text
+
+
 def apply_settings(data: dict, settings) -> dict:
     """The case data with KEY=VALUE settings applied (the command line's --set), as new
     data. KEY is a dotted path through the case's tables and arrays of tables
@@ -464,9 +475,7 @@ def apply_settings(data: dict, settings) -> dict:
     that the case does not know is left for the validation to name."""
     out = copy.deepcopy(data)
     for item in settings:
-        key, sep, text = (part.strip() for part in item.partition("="))
-        if not sep or not key:
-            raise CaseError(f"--set takes KEY=VALUE (a dotted key of the case file), not {item!r}")
+        key, text = split_setting(item)
         try:
             value = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError as exc:

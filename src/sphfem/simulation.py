@@ -243,13 +243,18 @@ class Simulation:
         vel_n, rho_n = state.predicted()
         body = self.motion.uniform_body_force(kin, g)
         fld = self.scheme.field(state.pos, vel_n, rho_n, state.mass, body)
-        blockers = np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
+        blockers = self.blocking_segments()
         acc, drho, xsph = self.scheme.rates(fld, blockers)
         add_body_forces(acc, state.pos, vel_n, body[0], body[1], kin.omega, kin.alpha, pv[0], pv[1])
         for solid in self.solids:
             if solid.walls is not None:
                 self.wall_forces(solid, state, vel_n, rho_n, body, acc, drho)
         return fld, vel_n, rho_n, acc, drho, xsph
+
+    def blocking_segments(self):
+        """The solids' boundary segments now (n, 4), which no SPH pair or probe sees
+        across; None without solids."""
+        return np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
 
     def wall_forces(self, solid, state, vel_n, rho_n, body_force, acc, drho):
         """The water-wall particle terms of one solid (coupling method wall_particles): into
@@ -521,7 +526,7 @@ class Simulation:
             "wall_reflections": state.wall_reflections,
         }
         # the probes do not see across a solid, as the SPH pairs do not
-        blockers = np.concatenate([solid_segments(b) for b in self.solids]) if self.solids else None
+        blockers = self.blocking_segments()
         pressures = self.scheme.pressure(fld, self.pressure_points, blockers)
         for name, p in zip(self.case.probes.pressure, pressures, strict=True):
             row[f"p_{name}"] = p

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sphfem.fluid.blockers import segment_clear_of_box
 from sphfem.fluid.kernel import kernel_w
 from sphfem.fluid.neighbours import stencil
 
@@ -37,12 +38,7 @@ def segments_near(px, py, seg, reach):
     out = np.empty(seg.shape[0], dtype=np.int64)
     m = 0
     for k in range(seg.shape[0]):
-        if (
-            min(seg[k, 0], seg[k, 2]) <= px + reach
-            and max(seg[k, 0], seg[k, 2]) >= px - reach
-            and min(seg[k, 1], seg[k, 3]) <= py + reach
-            and max(seg[k, 1], seg[k, 3]) >= py - reach
-        ):
+        if not segment_clear_of_box(seg, k, px - reach, px + reach, py - reach, py + reach):
             out[m] = k
             m += 1
     return out[:m]
