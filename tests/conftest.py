@@ -7,7 +7,7 @@ import pytest
 
 from sphfem.case import case_from_dict, merge
 
-# The headline tank (METHOD.md section 1): L = 0.30 m, water depth 0.10 m.
+# The headline tank (docs/method.md section 1): L = 0.30 m, water depth 0.10 m.
 TANK_L, WATER_H = 0.30, 0.10
 
 

@@ -50,9 +50,9 @@ def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the README's rubber (E = 12 MPa, plane strain) peaks at about 37 mm (-19.5 %); "
+    reason="the reference's rubber (E = 12 MPa, plane strain) peaks at about 37 mm (-19.5 %); "
     "even the full initial head statically gives only 33.0 mm on this FE gate, below the "
-    "measured 46 mm; the measurement implies E = 4-6 MPa (README, Validation)",
+    "measured 46 mm; the measurement implies E = 4-6 MPa (docs/validation.md)",
 )
 def test_the_horizontal_peak_is_within_5_percent_of_the_experiment(gate_run):
     s = gate_run.series
@@ -70,7 +70,7 @@ def test_the_measured_late_deflection_exceeds_the_gates_full_head_static_limit()
     the experiment shows from 0.24 to 0.36 s, when the column has drained: 33.0 mm
     against 36.9-42.8 mm. The same gate under 1 % of that load matches linear beam
     theory (uniform + triangular load on a cantilever, plane strain EI) within 1 %, so
-    the solid is right and the README's E = 12 MPa is stiffer than the experiment's."""
+    the solid is right and the reference's E = 12 MPa is stiffer than the experiment's."""
     from sphfem.solid.body import SolidBody
     from sphfem.solid.dynamics import static_solve
 

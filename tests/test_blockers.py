@@ -1,4 +1,4 @@
-"""Pairs across a thin solid do not interact (METHOD.md section 2, last paragraph)."""
+"""Pairs across a thin solid do not interact (docs/method.md section 2, solids in the water)."""
 
 import numpy as np
 from hypothesis import given, settings

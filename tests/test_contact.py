@@ -1,4 +1,4 @@
-"""Invader detection against a solid boundary (METHOD.md section 4)."""
+"""Invader detection against a solid boundary (docs/method.md section 4)."""
 
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""The coupled SPH-FEM step (METHOD.md section 4) against a static reference."""
+"""The coupled SPH-FEM step (docs/method.md section 4) against a static reference."""
 
 import tomllib
 from pathlib import Path

@@ -1,4 +1,4 @@
-"""The cubic-spline kernel: normalisation and gradient consistency (METHOD.md section 2)."""
+"""The cubic-spline kernel: normalisation and gradient consistency (docs/method.md section 2)."""
 
 import math
 

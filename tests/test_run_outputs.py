@@ -93,6 +93,34 @@ def test_spill_over_an_open_top_stops_with_when_and_where(tmp_path):
         assert len(f["t"]) > 3 and f["t"][-1] < exc.value.time
 
 
+def test_spill_removed_keeps_the_mass_counted_and_runs_on(tmp_path):
+    """A dam break in a low open tank: the surge runs up the far wall and over its rim.
+    With [tank] spill = "remove" the run goes on, and the water in the tank plus the water
+    counted out is the water it started with: particles row by row, mass step by step."""
+    case = tank_case(
+        end_time=0.7,
+        tank={"height": 0.11, "spill": "remove"},
+        fluid={"blocks": [{"x": [0.0, 0.1], "y": [0.0, 0.1]}]},
+        output={"series_interval": 0.01},
+    )
+    sim = Simulation(case)
+    mass0, count0 = float(np.sum(sim.state.mass)), len(sim.state.mass)
+    missing = []  # each step's initial mass - (the tank's + the spilled)
+
+    def ledger(state):
+        missing.append(mass0 - float(np.sum(state.mass)) - state.spilled_mass)
+
+    res = sim.run(out=tmp_path / "spill", progress=ledger)
+    s = res.series
+    assert s["t"][-1] == pytest.approx(0.7)
+    assert s["spilled"][-1] > 10  # the surge went over the rim
+    assert np.all(s["particles"] + s["spilled"] == count0)
+    assert np.max(np.abs(missing)) < 1e-12 * mass0
+    assert res.state.spilled_mass > 0.0 and np.all(res.state.pos[:, 1] <= 0.11)
+    status = json.loads((tmp_path / "spill" / "status.json").read_text())
+    assert status["state"] == "finished"
+
+
 def test_resume_from_checkpoint_reproduces_the_uninterrupted_run(tmp_path):
     case = tank_case(
         end_time=0.08,
@@ -128,3 +156,17 @@ def test_series_can_be_read_while_the_run_goes_on(tmp_path):
 
     Simulation(case).run(out=tmp_path / "live", progress=peek)
     assert seen and all(0 <= t - last <= 0.005 + 1e-9 for t, last in seen)
+
+
+def test_the_series_csv_reads_back_as_the_hdf5_series(tmp_path):
+    """A run folder whose HDF5 series is not kept (a committed run) reads from its CSV
+    copy: the same columns and, through repr, the same bits."""
+    from sphfem.output.series import read_series
+
+    Simulation(tank_case(end_time=0.03, output={"series_interval": 0.01})).run(out=tmp_path / "r")
+    h5 = read_series(tmp_path / "r")
+    (tmp_path / "r" / "series.h5").unlink()
+    csv_ = read_series(tmp_path / "r")
+    assert sorted(csv_) == sorted(h5) and len(h5["t"]) == 4
+    for c in h5:
+        assert np.array_equal(csv_[c], h5[c]), c

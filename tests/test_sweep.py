@@ -1,12 +1,18 @@
 """`sphfem sweep`: the product of settings, one folder and one table row each, resume."""
 
 import csv
+import json
+import signal
+import subprocess
+import sys
+import time
 
 import tomli_w
 from typer.testing import CliRunner
 
 from sphfem.case import CaseError
 from sphfem.cli import app
+from sphfem.output.rundir import read_status
 from sphfem.study.sweep import split_values, variants
 
 TANK = {
@@ -68,3 +74,37 @@ def test_sweep_runs_each_variant_and_resumes(tmp_path):
                               "--out", str(tmp_path / "bad")])  # fmt: skip
     assert bad.exit_code == 2 and "resolution.spacing" in bad.output
     assert not (tmp_path / "bad").exists()
+
+
+def test_a_killed_sweep_resumes_to_the_uninterrupted_series(tmp_path):
+    """A sweep's run killed mid-way (SIGKILL, no chance to clean up) after its first
+    checkpoint: run again, the sweep continues it from that checkpoint, and its series
+    equals, row for row and bit for bit, that of the same run left alone."""
+    case = TANK | {"end_time": 0.3, "output": {"series_interval": 0.01, "checkpoint_interval": 0.1}}
+    case_file = tmp_path / "sway.toml"
+    case_file.write_text(tomli_w.dumps(case))
+    vary = ["--vary", "motion.x.amplitude=0.004"]
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    runner = CliRunner()
+    assert runner.invoke(app, ["sweep", str(case_file), *vary, "--out", str(whole)]).exit_code == 0
+    cmd = [sys.executable, "-m", "sphfem.cli", "sweep", str(case_file), *vary, "--out", str(cut)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    run = cut / "motion.x.amplitude-0.004"
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (run / "checkpoint.h5").exists() and (read_status(run) or {}).get("t", 0) > 0.15:
+                break
+            time.sleep(0.05)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        proc.kill()
+    assert read_status(run)["state"] == "running"  # killed: nothing said it ended
+    res = runner.invoke(app, ["sweep", str(case_file), *vary, "--out", str(cut)])
+    assert res.exit_code == 0, res.output
+    assert json.loads((run / "summary.json").read_text())["resumed"] is True
+    a = (whole / "motion.x.amplitude-0.004" / "series.csv").read_text()
+    b = (run / "series.csv").read_text()
+    assert a == b

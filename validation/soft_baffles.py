@@ -7,13 +7,16 @@ work and energy (kinetic + strain) at the end.
 
     python validation/soft_baffles.py E [E ...] [--spacing 0.003] [--end 1.5]
         [--set KEY=VALUE ...] [--out DIR] [--table FILE.md] [--threads N]
+    python validation/soft_baffles.py --from-runs DIR --table FILE.md
 
 With --out each run writes its folder DIR/E<E> (series, status; no snapshots), and a
 folder that holds a finished run is read back instead of run again; --table writes the
-rows (with the command) as a Markdown table. The nine-run table of docs/soft_baffles.md:
+rows (with the command) as a Markdown table. The nine-run table of docs/soft_baffles.md
+is made from the study's runs at the paper's resolution:
 
-    python validation/soft_baffles.py 1e11 1e10 1e9 1e8 5e7 1e7 5e6 2e6 1e6 --spacing 0.0015 \
-        --end 5 --out docs/soft_baffles --table docs/soft_baffles/table.md --threads 2
+    sphfem study --out docs/study --moduli 1e11,1e10,1e9,1e8,5e7,1e7,5e6,2e6,1e6 --workers 2
+    python validation/soft_baffles.py --from-runs docs/study/runs \
+        --table docs/soft_baffles/table.md
 
 A steel-density strip 3 mm thick buckles under its own weight when it is taller than
 (7.837 EI / (rho g t))^(1/3) (Greenhill): about 44 mm at E = 1e6 Pa, 55 mm at 2e6, 75 mm
@@ -36,6 +39,7 @@ from sphfem.simulation import Simulation, SimulationUnstable
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "headline_baffle.toml"
+NINE = (1e11, 1e10, 1e9, 1e8, 5e7, 1e7, 5e6, 2e6, 1e6)  # the range of docs/soft_baffles.md
 SETTLE = 0.1  # s: the closest pair is judged after this (the water's start at rest)
 
 
@@ -106,6 +110,26 @@ def run_one(young, args):
     return row
 
 
+def study_row(folder: Path) -> dict | None:
+    """The table's row of one of `sphfem study`'s run folders (summary.json and the
+    series), None while it has no summary (not run, or running)."""
+    done = folder / "summary.json"
+    if not done.exists():
+        return None
+    info = json.loads(done.read_text())
+    case = load_case(folder / "case.toml")
+    stopped = None if info["state"] == "finished" else info.get("message", info["state"])
+    row = summary(
+        read_series(folder),
+        case.resolution.spacing,
+        case.end_time,
+        info["steps"],
+        info["wall_s"],
+        stopped,
+    )
+    return row | {"young": case.solids[0].material.young, "resumed": info.get("resumed", False)}
+
+
 def table(rows, command):
     head = (
         "| E [Pa] | finished | steps | wall [s] | max tip abs(ux) [mm] | closest pair min "
@@ -125,7 +149,12 @@ def table(rows, command):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("young", type=float, nargs="+", help="Young's moduli [Pa]")
+    ap.add_argument("young", type=float, nargs="*", help="Young's moduli [Pa]")
+    ap.add_argument(
+        "--from-runs",
+        default=None,
+        help="write --table from the run folders of `sphfem study` in this folder instead",
+    )
     ap.add_argument("--spacing", type=float, default=0.005, help="dx [m]")
     ap.add_argument("--end", type=float, default=1.0, help="simulated time [s]")
     ap.add_argument("--set", action="append", default=[], help="KEY=VALUE case setting")
@@ -133,6 +162,18 @@ def main():
     ap.add_argument("--table", default=None, help="write the rows here (Markdown)")
     ap.add_argument("--threads", type=int, default=0, help="Numba threads (0 = all)")
     args = ap.parse_args()
+    if args.from_runs:
+        rows = [r for f in sorted(Path(args.from_runs).glob("E*")) if (r := study_row(f))]
+        rows.sort(key=lambda r: -r["young"])
+        command = (
+            "sphfem study --out docs/study --moduli "
+            + ",".join(f"{r['young']:.0e}" for r in rows or [{"young": e} for e in NINE])
+            + f" --workers 2 && python validation/soft_baffles.py --from-runs {args.from_runs}"
+            f" --table {args.table}"
+        )
+        Path(args.table).write_text(table(rows, command))
+        print(Path(args.table).read_text())
+        return
     if args.threads:
         import numba
 

@@ -38,16 +38,28 @@ Point = tuple[float, float]
 
 
 class Tank(Strict):
+    """The rigid tank: 0 <= x <= length, 0 <= y <= height in its own frame; its walls are
+    free-slip mirrors."""
+
     length: Positive = Field(description="inner length L [m]; the tank is 0 <= x <= L")
     height: Positive = Field(description="inner height H [m]; 0 <= y <= H")
-    lid: bool = Field(False, description="closed top wall; an open tank stops a run that spills")
+    lid: bool = Field(
+        False, description="closed top wall (false: an open top, y = height is its rim)"
+    )
+    spill: Literal["stop", "remove"] = Field(
+        "stop",
+        description="water above the rim of an open tank: stop (the run stops there, saying "
+        "when and where: the results of a tank that loses water are not those of the case "
+        "asked for) or remove (the particles are taken out and counted in the series' "
+        "spilled and spilled_mass, and the run goes on)",
+    )
 
 
 class Block(Strict):
     """A rectangle of water, filled with particles on a square lattice."""
 
-    x: Point
-    y: Point
+    x: Point = Field(description="[low, high] extent along x [m]")
+    y: Point = Field(description="[low, high] extent along y [m]")
 
     @field_validator("x", "y")
     @classmethod
@@ -58,14 +70,20 @@ class Block(Strict):
 
 
 class Fluid(Strict):
+    """The water: weakly compressible, Tait's equation of state."""
+
     density: Positive = Field(1000.0, description="reference density rho0 [kg/m^3]")
     sound_speed: Positive | None = Field(
         None, description="c0 [m/s]; default 10 sqrt(2 g H_water) (10x the fastest free fall)"
     )
-    blocks: list[Block] = Field(default_factory=list)
+    blocks: list[Block] = Field(
+        default_factory=list, description="rectangles of water (their union is filled)"
+    )
 
 
 class Resolution(Strict):
+    """The particles' spacing and the kernel's smoothing length."""
+
     spacing: Positive = Field(description="particle spacing dx [m]")
     h_factor: Annotated[float, Field(ge=1.0, le=2.0)] = Field(
         1.33, description="smoothing length h = h_factor * dx"
@@ -73,7 +91,7 @@ class Resolution(Strict):
 
 
 class Scheme(Strict):
-    """WCSPH parameters, METHOD.md section 2; defaults follow the paper."""
+    """WCSPH parameters (docs/method.md, the fluid); defaults follow the paper."""
 
     alpha: NonNegative = Field(0.2, description="linear artificial viscosity")
     beta: NonNegative = Field(1.0, description="quadratic artificial viscosity")
@@ -103,20 +121,28 @@ class Scheme(Strict):
 
 
 class Harmonic(Strict):
-    type: Literal["harmonic"]
-    amplitude: float = Field(description="m for translation; unit for roll")
-    frequency: Positive = Field(description="Hz")
-    phase: float = Field(0.0, description="rad")
+    """A harmonic signal, optionally ramped in."""
+
+    type: Literal["harmonic"] = Field(description="a harmonic signal")
+    amplitude: float = Field(description="[m] for translation; the roll's unit for a roll")
+    frequency: Positive = Field(description="[Hz]")
+    phase: float = Field(0.0, description="[rad]; the signal is amplitude sin(2 pi f t + phase)")
     ramp: NonNegative = Field(0.0, description="duration of a smooth start [s]")
 
 
 class Record(Strict):
-    type: Literal["record"]
+    """A measured signal read from a text file, linear between its rows."""
+
+    type: Literal["record"] = Field(description="a signal read from a file")
     file: Path = Field(description="text file of (time, value) rows; relative to the case file")
-    quantity: Literal["displacement", "acceleration"] = "displacement"
+    quantity: Literal["displacement", "acceleration"] = Field(
+        "displacement",
+        description="what the values are: displacement (differentiated through a cubic "
+        "spline) or acceleration (integrated exactly, piecewise linear)",
+    )
     scale: float = Field(1.0, description="multiplies the values (e.g. mm to m)")
-    time_column: Annotated[int, Field(ge=0)] = 0
-    value_column: Annotated[int, Field(ge=0)] = 1
+    time_column: Annotated[int, Field(ge=0)] = Field(0, description="column of the time [s]")
+    value_column: Annotated[int, Field(ge=0)] = Field(1, description="column of the value")
 
     @field_validator("file")
     @classmethod
@@ -132,49 +158,83 @@ Signal = Annotated[Harmonic | Record, Field(discriminator="type")]
 
 
 class Roll(Strict):
+    """Roll of the tank about a pivot fixed in it."""
+
     pivot: Point = Field(description="roll axis in tank coordinates [m]")
-    unit: Literal["deg", "rad"] = "deg"
-    signal: Signal
+    unit: Literal["deg", "rad"] = Field("deg", description="unit of the signal's values")
+    signal: Signal = Field(description="the roll angle: a harmonic or a record")
 
 
 class Motion(Strict):
-    x: Signal | None = None
-    y: Signal | None = None
-    roll: Roll | None = None
+    """The tank's motion; the run is computed in the tank's frame (frame forces included)."""
+
+    x: Signal | None = Field(None, description="horizontal motion of the tank; none: at rest")
+    y: Signal | None = Field(None, description="vertical motion of the tank; none: at rest")
+    roll: Roll | None = Field(None, description="roll about a pivot; none: no roll")
 
 
 class Probes(Strict):
-    pressure: dict[str, Point] = Field(default_factory=dict, description="name -> (x, y)")
-    surface: dict[str, float] = Field(default_factory=dict, description="name -> x")
+    """Where the series records pressure and the free surface (fixed in the tank)."""
+
+    pressure: dict[str, Point] = Field(
+        default_factory=dict,
+        description="name = [x, y] [m]: pressure there, in the series as p_<name>",
+    )
+    surface: dict[str, float] = Field(
+        default_factory=dict,
+        description="name = x [m]: the free surface's height there, in the series as eta_<name>",
+    )
+    profile: Annotated[int, Field(ge=0, le=1000)] = Field(
+        0,
+        description="N > 1: the free surface's height at N points equally spaced across the "
+        "tank, x_k = k L / (N - 1), in the series as eta_profile_<k> (the surface along the "
+        "whole tank at every row); 0: none",
+    )
+
+    def surface_points(self, length: float) -> dict[str, float]:
+        """Every free-surface probe, name -> x: the named ones, then the profile's."""
+        n = self.profile
+        profile = {f"profile_{k:03d}": k * length / (n - 1) for k in range(n)} if n > 1 else {}
+        return {**self.surface, **profile}
 
 
 class Output(Strict):
+    """What a run writes into its folder, and how often."""
+
     series_interval: Positive = Field(0.005, description="time between series rows [s]")
     snapshot_interval: NonNegative = Field(0.0, description="time between VTK files [s]; 0 = none")
-    checkpoint_interval: NonNegative = Field(0.0, description="time between checkpoints; 0 = none")
+    checkpoint_interval: NonNegative = Field(
+        0.0, description="time between checkpoints [s]; 0 = none"
+    )
 
 
 class SolidMaterial(Strict):
-    """St Venant-Kirchhoff material (METHOD.md section 3)."""
+    """St Venant-Kirchhoff material (docs/method.md, the solid)."""
 
     young: Positive = Field(description="Young's modulus E [Pa]")
-    poisson: Annotated[float, Field(ge=0.0, lt=0.5)] = Field(0.3, description="nu")
+    poisson: Annotated[float, Field(ge=0.0, lt=0.5)] = Field(0.3, description="Poisson's ratio nu")
     density: Positive = Field(7850.0, description="rho_s [kg/m^3]")
-    plane: Literal["strain", "stress"] = "strain"
+    plane: Literal["strain", "stress"] = Field(
+        "strain", description="2D idealisation: plane strain (a wide plate) or plane stress"
+    )
 
 
 class PointLoad(Strict):
-    type: Literal["point"]
+    """A force on the node nearest a point of the plate."""
+
+    type: Literal["point"] = Field(description="a force at one node")
     at: Point = Field(description="the node nearest to this reference point [m]")
     force: Point = Field(description="(fx, fy) per unit width [N/m], fixed direction")
 
 
 class PressureLoad(Strict):
-    type: Literal["pressure"]
+    """A pressure on one face of the plate's mesh."""
+
+    type: Literal["pressure"] = Field(description="a pressure on one face of the mesh")
     face: Literal["lower", "upper", "end", "start"] = Field(
         description="mesh face: lower/upper run along the plate, start/end across it"
     )
-    pressure: float = Field(description="[Pa], pushing into the solid, reference geometry")
+    pressure: float = Field(description="[Pa] pushing into the solid, on the reference geometry")
 
 
 Load = Annotated[PointLoad | PressureLoad, Field(discriminator="type")]
@@ -183,25 +243,36 @@ Load = Annotated[PointLoad | PressureLoad, Field(discriminator="type")]
 class Solid(Strict):
     """A rectangular elastic plate meshed with four-node quadrilaterals."""
 
-    name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$")
+    name: str = Field(
+        pattern=r"^[A-Za-z_][A-Za-z0-9_]*$",
+        description="names its series columns (<name>_ux_<point>, ...) and snapshots",
+    )
     base: Point = Field(description="centre of the plate's start edge [m]")
     direction: Point = Field((0.0, 1.0), description="along the plate; (0, 1) = upward")
-    length: Positive
-    thickness: Positive
-    elements_along: Annotated[int, Field(ge=1, le=10000)] = 50
-    elements_through: Annotated[int, Field(ge=1, le=100)] = 4
+    length: Positive = Field(description="along the plate [m]")
+    thickness: Positive = Field(description="across the plate [m]")
+    elements_along: Annotated[int, Field(ge=1, le=10000)] = Field(
+        50, description="quadrilaterals along the length"
+    )
+    elements_through: Annotated[int, Field(ge=1, le=100)] = Field(
+        4, description="quadrilaterals through the thickness"
+    )
     clamp: Literal["start", "end", "both", "none", "all"] = Field(
         "start",
         description="clamped edge(s): start (a cantilever baffle), both (a plate), none (free); "
         "all fixes every node (a rigid, immobile obstacle)",
     )
-    material: SolidMaterial
+    material: SolidMaterial = Field(description="its elastic material")
     damping: NonNegative = Field(0.0, description="mu in C = mu M [1/s]")
-    lumped_mass: bool = False
+    lumped_mass: bool = Field(
+        False,
+        description="row-sum (lumped) mass matrix instead of the consistent one: a solid "
+        "lighter than the water's particles needs it under contact (docs/soft_baffles.md)",
+    )
     points: dict[str, Point] = Field(
         default_factory=dict, description="name -> reference point; records its displacement"
     )
-    loads: list[Load] = Field(default_factory=list)
+    loads: list[Load] = Field(default_factory=list, description="loads of its own")
 
     @field_validator("direction")
     @classmethod
@@ -212,7 +283,7 @@ class Solid(Strict):
 
 
 class Coupling(Strict):
-    """How the water touches the solids (METHOD.md section 4)."""
+    """How the water touches the solids (docs/method.md, the coupling)."""
 
     method: Literal["contact", "wall_particles"] = Field(
         "contact",
@@ -231,11 +302,13 @@ class Coupling(Strict):
         "a spacing off, where it starts. Experimental: 0.5 runs soft baffles that 0 does "
         "not and keeps a resting column at rest, but is several times slower where water "
         "rests on a face, and fails two of the coupling's tests by small margins "
-        "(README, Coupling)",
+        "(docs/method.md, the coupling)",
     )
 
 
 class StructuralSolver(Strict):
+    """The solids' time integration: Wilson-theta (docs/method.md, the solid)."""
+
     theta: Annotated[float, Field(ge=1.37, le=2.0)] = Field(
         1.42, description="Wilson theta; >= 1.37 is unconditionally stable"
     )
@@ -246,19 +319,19 @@ class StructuralSolver(Strict):
 
 
 class Case(Strict):
-    name: str = "case"
+    name: str = Field("case", description="the case's name, printed at the start of a run")
     end_time: Positive = Field(description="simulated time [s]")
-    gravity: NonNegative = Field(9.81, description="m/s^2, acting along -y of the tank at rest")
-    tank: Tank
-    fluid: Fluid = Fluid()
-    resolution: Resolution | None = None
-    solids: list[Solid] = Field(default_factory=list)
-    solver: StructuralSolver = StructuralSolver()
-    coupling: Coupling = Coupling()
-    scheme: Scheme = Scheme()
-    motion: Motion = Motion()
-    probes: Probes = Probes()
-    output: Output = Output()
+    gravity: NonNegative = Field(9.81, description="[m/s^2], acting along -y of the tank at rest")
+    tank: Tank = Field(description="the rigid tank, in whose frame the run is computed")
+    fluid: Fluid = Field(Fluid(), description="the water")
+    resolution: Resolution | None = Field(None, description="required with water")
+    solids: list[Solid] = Field(default_factory=list, description="elastic plates")
+    solver: StructuralSolver = Field(StructuralSolver(), description="the solids' time stepping")
+    coupling: Coupling = Field(Coupling(), description="how water and solids interact")
+    scheme: Scheme = Field(Scheme(), description="the SPH scheme's parameters")
+    motion: Motion = Field(Motion(), description="the tank's motion")
+    probes: Probes = Field(Probes(), description="pressures and free-surface heights to record")
+    output: Output = Field(Output(), description="what a run writes, and how often")
 
     @model_validator(mode="after")
     def _geometry(self):
@@ -309,6 +382,8 @@ class Case(Strict):
                         f"probes.pressure.{name} = {[x, y]}: inside solids[{k}] ({s.name}); "
                         "allowed: in the water or on a solid's face"
                     )
+        if self.probes.profile == 1:
+            problems.append("probes.profile = 1: allowed 0 (none) or at least 2 points")
         for name, x in self.probes.surface.items():
             if not 0 <= x <= L:
                 problems.append(

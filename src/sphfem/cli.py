@@ -1,6 +1,8 @@
-"""Command line: `sphfem run CASE.toml --out DIR`, `sphfem check CASE.toml`, `sphfem plot DIR`."""
+"""Command line: `sphfem run CASE.toml --out DIR`, `check`, `sweep`, `plot`, `schema`,
+`examples`."""
 
 import time
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -10,6 +12,7 @@ from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeR
 from rich.text import Text
 
 from sphfem.case import CaseError, load_case
+from sphfem.estimate import check_fits, machine_memory
 from sphfem.output.rundir import RunFolderError, check_folder
 from sphfem.simulation import Simulation, SimulationUnstable
 
@@ -33,12 +36,24 @@ SETTING_HELP = "KEY=VALUE: a case setting changed for this run (e.g. solids.0.ma
 
 
 def _load(case_file: Path, settings=None):
+    """The case, validated, with its size estimated and checked against this machine's
+    memory (printed with any warnings); exit 2 with the error otherwise."""
     try:
         case = load_case(case_file, settings=settings)
+        size = check_fits(case)
     except CaseError as exc:
         console.print(f"[red]error:[/red] {exc}", markup=True, highlight=False)
         raise typer.Exit(2) from None
-    for text in case.warnings():
+    for text in size.lines():
+        console.print(text, highlight=False)
+    available = machine_memory()[1]
+    warnings = case.warnings()
+    if available is not None and size.memory_bytes > available:
+        warnings.append(
+            f"the run needs about {size.memory_bytes / 1e9:.3g} GB, more than the "
+            f"{available / 1e9:.3g} GB free now"
+        )
+    for text in warnings:
         console.print(f"[yellow]warning:[/yellow] {text}", highlight=False)
     return case
 
@@ -115,6 +130,18 @@ def run(
         f"done: {result.steps} steps in {result.wall_time:.1f} s ({throughput}); results in {out}",
         highlight=False,
     )
+    console.print(where_to_look(out, case), highlight=False)
+
+
+def where_to_look(out: Path, case) -> str:
+    """How to look at a finished run's results."""
+    lines = [
+        f"  {out / 'series.csv'}: the time series (pandas.read_csv; series.h5 for h5py)",
+        f"  sphfem plot {out}: series.png and particles.png",
+    ]
+    if case.output.snapshot_interval > 0:
+        lines.append(f"  {out / 'snapshots' / 'fluid.pvd'}: open in ParaView")
+    return "look at it:\n" + "\n".join(lines)
 
 
 @app.command()
@@ -129,6 +156,9 @@ def check(
     typer.echo(tomli_w.dumps(case.resolved()))
 
 
+SCHEDULER_HELP = "a Dask scheduler's address (tcp://host:port): run there, not in local processes"
+
+
 @app.command()
 def sweep(
     case_file: Annotated[Path, typer.Argument(help="case file (TOML)")],
@@ -139,29 +169,170 @@ def sweep(
     out: Annotated[Path, typer.Option("--out", "-o", help="folder of the sweep's run folders")],
     workers: Annotated[int, typer.Option(help="runs at once (processes)", min=1)] = 1,
     threads: Annotated[int, typer.Option(help="Numba threads per run", min=1)] = 1,
+    scheduler: Annotated[str | None, typer.Option(help=SCHEDULER_HELP)] = None,
+    quiet: Annotated[bool, typer.Option(help="no progress table")] = False,
     settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
 ):
     """Run a case for every combination of the --vary values: one folder each in OUT and
     the table OUT/sweep.csv. Run again, it reads finished runs back and continues
     interrupted ones from their last checkpoint."""
-    from sphfem.study.sweep import run_sweep
+    from sphfem.study.sweep import check_variants, run_variants, variants
+
+    try:
+        todo = variants(vary)
+        check_variants(case_file, todo, settings or [])
+    except CaseError as exc:
+        console.print(f"[red]error:[/red] {exc}", highlight=False)
+        raise typer.Exit(2) from None
+    with _progress_table(out, todo, quiet) as (report, tick):
+        rows = run_variants(
+            case_file, todo, out, settings or [], workers, threads, report, scheduler, tick
+        )
+    _sweep_outcome(rows, out / "sweep.csv")
+
+
+@app.command()
+def study(
+    out: Annotated[Path, typer.Option("--out", "-o", help="the study's folder")] = Path(
+        "runs/study"
+    ),
+    moduli: Annotated[
+        str, typer.Option(help="Young's moduli [Pa], comma-separated")
+    ] = "1e11,1e10,1e9,1e8,5e7,1e7,2e6",
+    preset: Annotated[
+        str, typer.Option(help="paper (dx = 1.5 mm) or coarse (dx = 3 mm, minutes)")
+    ] = "paper",
+    spacing: Annotated[float | None, typer.Option(help="dx [m], instead of the preset's")] = None,
+    end: Annotated[float, typer.Option(help="simulated time [s]", min=0.0)] = 5.0,
+    workers: Annotated[int, typer.Option(help="runs at once (processes)", min=1)] = 1,
+    threads: Annotated[int, typer.Option(help="Numba threads per run", min=1)] = 1,
+    scheduler: Annotated[str | None, typer.Option(help=SCHEDULER_HELP)] = None,
+    quiet: Annotated[bool, typer.Option(help="no progress table")] = False,
+    settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
+):
+    """The paper's study: its tank with its baffle for each modulus (OUT/runs/E<E>), then
+    its figures and report (OUT/report.md). Run again, it skips finished runs and
+    continues interrupted ones."""
+    from sphfem.study.paper import PRESETS, run_study, study_variants
+
+    try:
+        values = [float(v) for v in moduli.split(",")]
+    except ValueError:
+        console.print(
+            f"[red]error:[/red] --moduli {moduli!r}: numbers, e.g. 1e9,1e7", highlight=False
+        )
+        raise typer.Exit(2) from None
+    if preset not in PRESETS:
+        console.print(f"[red]error:[/red] --preset {preset!r}: allowed {', '.join(PRESETS)}")
+        raise typer.Exit(2)
+    dx = spacing or PRESETS[preset]
+    todo = study_variants(values)
+    try:
+        with _progress_table(out / "runs", todo, quiet) as (report, tick):
+            rows = run_study(
+                out, values, dx, end, workers, threads, scheduler, settings or [], report, tick
+            )
+    except CaseError as exc:
+        console.print(f"[red]error:[/red] {exc}", highlight=False)
+        raise typer.Exit(2) from None
+    _report(out)
+    _sweep_outcome(rows, out / "runs" / "sweep.csv")
+
+
+@app.command()
+def report(
+    folder: Annotated[Path, typer.Argument(help="a study's folder (the --out of sphfem study)")],
+):
+    """Make the study's figures (FOLDER/figures), FOLDER/summary.csv and FOLDER/report.md
+    again from its runs' folders, without rerunning anything."""
+    if not _report(folder):
+        raise typer.Exit(2)
+
+
+def _report(folder: Path) -> bool:
+    from sphfem.study.report import write_report
+
+    try:
+        path = write_report(folder)
+    except FileNotFoundError as exc:
+        console.print(f"[red]error:[/red] {exc}", highlight=False)
+        return False
+    console.print(f"report: {path}; figures in {folder / 'figures'}", highlight=False)
+    return True
+
+
+def _sweep_outcome(rows, table):
+    states = [r["state"] for r in rows]
+    console.print(
+        f"{states.count('finished')} of {len(rows)} runs finished; table: {table}",
+        highlight=False,
+    )
+    if any(s != "finished" for s in states):
+        raise typer.Exit(3)
+
+
+@contextmanager
+def _progress_table(out, todo, quiet):
+    """(report, tick) for run_variants: a live table of the runs (state, simulated time,
+    ETA) refreshed on each tick, and a line as each run ends."""
+    from rich.live import Live
+    from rich.table import Table
+
+    from sphfem.study.sweep import progress
+
+    def table():
+        t = Table("run", "state", "t [s]", "ETA")
+        for r in progress(out, todo):
+            sim = "" if r["t"] is None else f"{r['t']:.3f}"
+            sim += f" / {r['end_time']:g}" if sim and r["end_time"] else ""
+            eta = "" if r["eta"] is None else time.strftime("%H:%M:%S", time.gmtime(r["eta"]))
+            t.add_row(r["run"], r["state"], sim, eta)
+        return t
 
     def report(row):
         where = f"t = {row['t_end']:.4g} s" if "t_end" in row else row.get("message", "")
         console.print(f"{row['run']}: {row['state']} ({where})", highlight=False)
 
+    if quiet:
+        yield report, None
+        return
+    with Live(table(), console=console, refresh_per_second=1) as live:
+        yield report, lambda: live.update(table())
+
+
+@app.command()
+def schema(
+    markdown: Annotated[
+        bool, typer.Option(help="the reference of every field (docs/cases.md) instead")
+    ] = False,
+):
+    """Print the case file's JSON Schema (for editors that validate and complete TOML)."""
+    from sphfem.casedoc import cases_markdown, json_schema
+
+    typer.echo(cases_markdown() if markdown else json_schema(), nl=not markdown)
+
+
+@app.command()
+def examples(
+    name: Annotated[str | None, typer.Argument(help="an example to copy out")] = None,
+    to: Annotated[Path, typer.Option("--to", help="folder to copy it into")] = Path("."),
+):
+    """List the example cases, or copy one (with the files it reads) to start from."""
+    from sphfem.examples import copy_example, list_examples
+
+    if name is None:
+        for ex in list_examples():
+            typer.echo(f"{ex.name:20s} {ex.summary}")
+        typer.echo("copy one out: sphfem examples NAME [--to DIR]")
+        return
     try:
-        rows = run_sweep(case_file, vary, out, settings or [], workers, threads, report)
-    except CaseError as exc:
-        console.print(f"[red]error:[/red] {exc}", highlight=False)
+        written = copy_example(name, to)
+    except (KeyError, FileExistsError) as exc:
+        console.print(f"[red]error:[/red] {exc.args[0]}", highlight=False)
         raise typer.Exit(2) from None
-    states = [r["state"] for r in rows]
-    console.print(
-        f"{states.count('finished')} of {len(rows)} runs finished; table: {out / 'sweep.csv'}",
-        highlight=False,
-    )
-    if any(s != "finished" for s in states):
-        raise typer.Exit(3)
+    for f in written:
+        typer.echo(str(f))
+    typer.echo(f"run it: sphfem run {written[0]} --out runs/{name}")
 
 
 @app.command()
@@ -170,11 +341,15 @@ def plot(
     columns: Annotated[
         list[str] | None, typer.Option("--column", "-c", help="series to plot")
     ] = None,
+    at: Annotated[
+        float | None, typer.Option(help="draw the snapshot nearest this time [s]")
+    ] = None,
 ):
-    """Plot a run: its time series and its last particle snapshot (PNG files in FOLDER)."""
+    """Plot a run: its time series and a particle snapshot, the last or the one nearest
+    --at (PNG files in FOLDER)."""
     from sphfem.plots import plot_run
 
-    for f in plot_run(folder, columns):
+    for f in plot_run(folder, columns, at):
         typer.echo(str(f))
 
 

@@ -12,7 +12,7 @@ gives (J rotates by +90 degrees)
     r'' = f/m + R^T (g - d'') - 2 omega J r' - omega' J (r - p) + omega^2 (r - p)
 
 i.e. gravity, the translational frame force, Coriolis, Euler and centrifugal
-terms. METHOD.md section 2 ("the ground motion enters as a body force -a_g").
+terms. docs/method.md section 2 ("the ground motion enters as a body force -a_g").
 """
 
 from dataclasses import dataclass

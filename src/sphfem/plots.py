@@ -4,6 +4,7 @@ from pathlib import Path
 
 import h5py
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -11,10 +12,10 @@ import meshio  # noqa: E402
 from matplotlib.collections import PolyCollection  # noqa: E402
 
 
-def plot_run(folder, columns=None) -> list[Path]:
+def plot_run(folder, columns=None, at=None) -> list[Path]:
     """series.png (by default the free-surface probes and the solids' recorded points'
-    horizontal displacement) and particles.png (the last snapshot's particles by
-    pressure, with the solids as that snapshot has them)."""
+    horizontal displacement) and particles.png (the particles by pressure, with the
+    solids as that snapshot has them: the last snapshot, or the one nearest time `at`)."""
     folder = Path(folder)
     written = []
     with h5py.File(folder / "series.h5", "r") as f:
@@ -37,19 +38,30 @@ def plot_run(folder, columns=None) -> list[Path]:
         written.append(p)
     snaps = sorted((folder / "snapshots").glob("fluid_*.vtu"))
     if snaps:
-        m = meshio.read(snaps[-1])
+        times = snapshot_times(folder / "snapshots" / "fluid.pvd")
+        k = (
+            len(snaps) - 1
+            if at is None
+            else min(range(len(times)), key=lambda i: abs(times[i] - at))
+        )
+        m = meshio.read(snaps[k])
         fig, ax = plt.subplots(figsize=(8, 4))
+        pressure = m.point_data["pressure"]
+        # the colour scale of the bulk: a few particles' acoustic spikes would flatten it
+        low, high = np.percentile(pressure, [0.5, 99.5])
         sc = ax.scatter(
             m.points[:, 0],
             m.points[:, 1],
-            c=m.point_data["pressure"],
+            c=pressure,
             s=1.5,
             cmap="viridis",
             linewidths=0,
+            vmin=low,
+            vmax=high,
         )
-        fig.colorbar(sc, ax=ax, label="pressure [Pa]")
+        fig.colorbar(sc, ax=ax, label="pressure [Pa]", extend="both")
         # the solids' deformed meshes of the same snapshot (fluid_00012.vtu: solid_*_00012.vtu)
-        number = snaps[-1].name.removeprefix("fluid")
+        number = snaps[k].name.removeprefix("fluid")
         for solid in sorted((folder / "snapshots").glob(f"solid_*{number}")):
             mesh = meshio.read(solid)
             quads = [mesh.points[c, :2] for block in mesh.cells for c in block.data]
@@ -59,10 +71,17 @@ def plot_run(folder, columns=None) -> list[Path]:
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ax.set_title(snaps[-1].name)
+        ax.set_title(f"t = {times[k]:.3g} s ({snaps[k].name})")
         fig.tight_layout()
         p = folder / "particles.png"
         fig.savefig(p, dpi=120)
         plt.close(fig)
         written.append(p)
     return written
+
+
+def snapshot_times(pvd: Path) -> list[float]:
+    """The times of a ParaView collection's datasets, in file order."""
+    import xml.etree.ElementTree as ET
+
+    return [float(d.get("timestep")) for d in ET.parse(pvd).getroot().iter("DataSet")]

@@ -4,7 +4,7 @@ Each step (Monaghan's leap-frog, velocities and densities at half steps):
 
     v^n   = v^{n-1/2} + dt_{n-1}/2 a^{n-1}           (predicted, for the rates)
     a^n, drho^n, xsph^n = fluid rates at (r^n, v^n, rho^n) + body forces
-    dt_n  = C min(h / (c0 + |v|max), sqrt(h / |a|max))   (METHOD.md section 2)
+    dt_n  = C min(h / (c0 + |v|max), sqrt(h / |a|max))   (docs/method.md section 2)
     v^{n+1/2} = v^{n-1/2} + (dt_{n-1} + dt_n)/2 a^n, likewise rho
     r^{n+1}   = r^n + dt_n (v^{n+1/2} + xsph^n) + shift^n
 
@@ -34,6 +34,7 @@ from sphfem.coupling.step import (
     solid_segments,
 )
 from sphfem.coupling.wall_particles import WallParticles, water_wall_forces
+from sphfem.estimate import check_fits
 from sphfem.fluid.eos import compressive_energy, density_from_pressure
 from sphfem.fluid.kernel import KERNELS
 from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
@@ -156,9 +157,21 @@ class FluidState:
     dt_prev: float = 0.0
     frame_work: float = 0.0
     wall_reflections: int = 0
+    spilled: int = 0  # particles removed above an open tank's rim ([tank] spill = "remove")
+    spilled_mass: float = 0.0
+    spilled_energy: float = 0.0  # their kinetic + potential + compressive energy when removed
 
     ARRAYS = ("pos", "vel", "rho", "mass", "acc_prev", "drho_prev", "ids", "divr")
-    SCALARS = ("t", "step", "dt_prev", "frame_work", "wall_reflections")
+    SCALARS = (
+        "t",
+        "step",
+        "dt_prev",
+        "frame_work",
+        "wall_reflections",
+        "spilled",
+        "spilled_mass",
+        "spilled_energy",
+    )
 
     def predicted(self):
         """(v^n, rho^n) from the half-step values."""
@@ -227,6 +240,7 @@ class Simulation:
     """One run of a case. Build it, optionally adjust `state`, then `run()`."""
 
     def __init__(self, case: Case):
+        check_fits(case)  # a case too large for memory is refused before any allocation
         self.case = case
         self.scheme = scheme_from_case(case) if case.fluid.blocks else None
         self.motion = motion_from_case(case)
@@ -254,7 +268,8 @@ class Simulation:
         self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
             -1, 2
         )
-        self.surface_x = np.array(list(case.probes.surface.values()), dtype=float)
+        self.surface_probes = case.probes.surface_points(case.tank.length)
+        self.surface_x = np.array(list(self.surface_probes.values()), dtype=float)
         self.energy0 = None
 
     # -- one step ------------------------------------------------------------------
@@ -319,6 +334,9 @@ class Simulation:
             dt_prev=dt,
             frame_work=state.frame_work + power * dt,
             wall_reflections=state.wall_reflections,
+            spilled=state.spilled,
+            spilled_mass=state.spilled_mass,
+            spilled_energy=state.spilled_energy,
         )
 
     def advance(self, state, kin, vel_n, acc, drho, drift, dt) -> FluidState:
@@ -339,6 +357,8 @@ class Simulation:
             tank.lid,
             0.5 * self.case.resolution.spacing,
         )
+        if self.removes_spill:
+            state = self.remove_spilled(state, kin)
         self.check(state)
         if state.step % REORDER_EVERY == 0:
             state = state.reordered(self.scheme.cell_order(state.pos))
@@ -354,7 +374,7 @@ class Simulation:
             # the particles that can touch it (the solid moves far less than radius a step)
             near = particles_near(body, state.pos, 2.0 * radius)
             x_before = body.positions()
-            # The contact force is a term of the particles' momentum equation (METHOD.md
+            # The contact force is a term of the particles' momentum equation (docs/method.md
             # section 4), so it belongs in a^n (acc), from which the next step predicts
             # v^{n+1} = v^{n+1/2} + a^n dt/2 for the rates. Left out, a particle held on a
             # face is predicted moving into it at a^n dt/2 every step: the continuity
@@ -431,6 +451,36 @@ class Simulation:
             step, t, -1, (float(x[k, 0]), float(x[k, 1])),
         )  # fmt: skip
 
+    @property
+    def removes_spill(self) -> bool:
+        return not self.case.tank.lid and self.case.tank.spill == "remove"
+
+    def remove_spilled(self, state: FluidState, kin) -> FluidState:
+        """The state without the particles above the open tank's rim (y > height), which
+        are counted with their mass and energy (the ledger keeps them: `measure_fluid`)."""
+        out = np.nonzero(state.pos[:, 1] > self.case.tank.height)[0]
+        if len(out) == 0:
+            return state
+        energy = self.particle_energy(state.pos[out], state.vel[out], state.rho[out],
+                                      state.mass[out], kin)  # fmt: skip
+        state = replace(
+            state,
+            spilled=state.spilled + len(out),
+            spilled_mass=state.spilled_mass + float(np.sum(state.mass[out])),
+            spilled_energy=state.spilled_energy + energy,
+        )
+        keep = np.ones(len(state.mass), dtype=bool)
+        keep[out] = False
+        return state.reordered(np.nonzero(keep)[0])
+
+    def particle_energy(self, pos, vel, rho, mass, kin) -> float:
+        """Kinetic (relative to the tank) + potential + compressive energy of particles."""
+        (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
+        kinetic = 0.5 * float(np.sum(mass * np.einsum("ij,ij->i", vel, vel)))
+        potential = -float(np.sum(mass * (gx * pos[:, 0] + gy * pos[:, 1])))
+        rho0, c0 = self.case.fluid.density, self.case.sound_speed
+        return kinetic + potential + compressive_energy(rho, mass, rho0, c0)
+
     def check(self, state: FluidState):
         L, H = self.case.tank.length, self.case.tank.height
         i = first_outside(state.pos, state.vel, state.rho, L, H)
@@ -495,8 +545,10 @@ class Simulation:
             "closest_pair": "m",  # far below dx: particles paired up (docs/coupling_plan.md)
             "wall_reflections": "",
         }
+        if self.removes_spill:
+            cols |= {"spilled": "", "spilled_mass": "kg/m"}
         cols |= {f"p_{n}": "Pa" for n in self.case.probes.pressure}
-        cols |= {f"eta_{n}": "m" for n in self.case.probes.surface}
+        cols |= {f"eta_{n}": "m" for n in self.surface_probes}
         return cols
 
     def measure(self, state, kin, fld, vel_n, rho_n) -> dict[str, float]:
@@ -532,8 +584,9 @@ class Simulation:
         potential = -float(np.sum(m * (gx * state.pos[:, 0] + gy * state.pos[:, 1])))
         compressive = compressive_energy(rho_n, m, rho0, c0)
         # the ledger closes over the fluid and the solids: the solids' energy is kinetic +
-        # strain, their gravity and frame forces count as work done on them
-        energy = kinetic + potential + compressive + solid_energy
+        # strain, their gravity and frame forces count as work done on them; water removed
+        # over the rim takes its energy with it
+        energy = kinetic + potential + compressive + solid_energy + state.spilled_energy
         work = state.frame_work + sum(b.work[1] for b in self.solids)
         if self.energy0 is None:
             self.energy0 = energy - work
@@ -549,13 +602,15 @@ class Simulation:
             "closest_pair": self.scheme.closest_pair(fld),
             "wall_reflections": state.wall_reflections,
         }
+        if self.removes_spill:
+            row |= {"spilled": state.spilled, "spilled_mass": state.spilled_mass}
         # the probes do not see across a solid, as the SPH pairs do not
         blockers = self.blocking_segments()
         pressures = self.scheme.pressure(fld, self.pressure_points, blockers)
         for name, p in zip(self.case.probes.pressure, pressures, strict=True):
             row[f"p_{name}"] = p
         heights = self.scheme.surface(fld, self.surface_x, blockers)
-        for name, e in zip(self.case.probes.surface, heights, strict=True):
+        for name, e in zip(self.surface_probes, heights, strict=True):
             row[f"eta_{name}"] = e
         return row
 

@@ -1,4 +1,4 @@
-"""The coupling of fluid and solid (METHOD.md section 4): node-to-segment contact.
+"""The coupling of fluid and solid (docs/method.md section 4): node-to-segment contact.
 
 contact.py finds fluid particles whose predicted position lies inside a solid
 (invaders) and, for each, the boundary segment, the parameter eta along it, the

@@ -1,4 +1,4 @@
-"""Detection of invading particles against a solid's boundary (METHOD.md section 4).
+"""Detection of invading particles against a solid's boundary (docs/method.md section 4).
 
 The boundary is a closed counter-clockwise chain of segments (F, S) of the
 solid's current nodes. Segments are binned into square cells of side

@@ -1,4 +1,4 @@
-"""The coupled structure-particle contact solve of one step (METHOD.md section 4).
+"""The coupled structure-particle contact solve of one step (docs/method.md section 4).
 
 Unknowns: the structure's increment dU (free dofs), each invader's correction
 du_p (2 components) and one Lagrange multiplier kappa per invader. With
@@ -8,7 +8,7 @@ and one constraint row per invader,
     g = n . [(du_p - O) - (1 - eta) du_F - eta du_S] = 0
 
 (O is the vector from the particle back to the surface, as `find_invaders`
-returns it; METHOD.md's O_inv is the same vector measured the other way, from
+returns it; docs/method.md's O_inv is the same vector measured the other way, from
 the surface to the particle, hence its "+ O"), the system
 [A, G^T; G, 0] [x; kappa] = [b; n.O] is solved by its Schur complement:
 S kappa = G A^-1 b - n.O with S = G A^-1 G^T (small, dense,

@@ -1,4 +1,4 @@
-"""One coupled step of a solid and the fluid particles around it (METHOD.md section 4).
+"""One coupled step of a solid and the fluid particles around it (docs/method.md section 4).
 
 Given the fluid's predicted positions and half-step velocities at t + dt and a
 solid at t: the solid's Wilson-theta system, the invaders of the predicted

@@ -19,7 +19,7 @@ method = "wall_particles"), the solid's wet faces carry layers of wall particles
 - the reaction of those forces, F_w = -sum_f m_f a_fw, goes to the face's two
   nodes by (1 - eta, eta): the water's pressure integrated onto the FE nodes.
 
-The contact of METHOD.md section 4 is kept as the guard against penetration.
+The contact of docs/method.md section 4 is kept as the guard against penetration.
 The searches run on the water near the solid (its box grown by 2h), each particle
 looking at the other set's particles in the 3 x 3 cells of side 2h around it: a few
 hundred water particles against a few hundred wall particles, of which about a dozen

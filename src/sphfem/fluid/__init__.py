@@ -1,4 +1,4 @@
-"""Weakly-compressible SPH for the liquid (METHOD.md section 2).
+"""Weakly-compressible SPH for the liquid (docs/method.md section 2).
 
 The pieces stay small and separate, as in PySPH: the kernel, the neighbour
 search, the mirror-particle walls, the equation of state and the pairwise

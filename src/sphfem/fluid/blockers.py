@@ -1,4 +1,4 @@
-"""Line segments that block SPH interactions (METHOD.md section 2, last paragraph).
+"""Line segments that block SPH interactions (docs/method.md section 2, solids in the water).
 
 A thin solid (the 3 mm baffle, while the kernel reaches 2h = 4 mm) must not let
 particles on its two sides interact: a pair whose line of sight crosses one of

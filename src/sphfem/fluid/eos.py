@@ -1,4 +1,4 @@
-"""Tait equation of state (METHOD.md section 2): P = B [(rho/rho0)^7 - 1], B = rho0 c0^2 / 7."""
+"""Tait equation of state (docs/method.md section 2): P = B [(rho/rho0)^7 - 1], B = rho0 c0^2/7."""
 
 import numpy as np
 

@@ -1,4 +1,4 @@
-"""The pairwise WCSPH rate equations (METHOD.md section 2), in one pass.
+"""The pairwise WCSPH rate equations (docs/method.md section 2), in one pass.
 
 For each fluid particle i and neighbour j (fluid or ghost), with
 r_ij = r_i - r_j, v_ij = v_i - v_j and grad W = dW/dr r_ij/|r_ij|:

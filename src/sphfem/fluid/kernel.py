@@ -1,6 +1,6 @@
 """2D SPH kernels, both of support 2h.
 
-Cubic spline (METHOD.md section 2, the paper's), W(r, h) = sigma * f(q), q = r/h,
+Cubic spline (docs/method.md section 2, the paper's), W(r, h) = sigma * f(q), q = r/h,
 sigma = 10 / (7 pi h^2):
     f = 1 - 3/2 q^2 + 3/4 q^3     for 0 <= q < 1
     f = 1/4 (2 - q)^3             for 1 <= q < 2

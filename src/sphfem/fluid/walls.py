@@ -1,4 +1,4 @@
-"""Rigid tank walls by mirror (ghost) particles (METHOD.md section 2).
+"""Rigid tank walls by mirror (ghost) particles (docs/method.md section 2).
 
 Every fluid particle within `reach` (= 2h) of a wall is reflected across it,
 with the velocity component normal to the wall reversed: a free-slip wall.

@@ -19,7 +19,11 @@ def read_status(folder: Path) -> dict | None:
 
 
 def write_status(folder: Path, **status):
-    (Path(folder) / STATUS).write_text(json.dumps(status, indent=2) + "\n", encoding="utf-8")
+    """Write status.json whole or not at all (a sweep's progress table reads it)."""
+    path = Path(folder) / STATUS
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(status, indent=2) + "\n", encoding="utf-8")
+    tmp.replace(path)
 
 
 def check_folder(folder: Path, resolved_case: dict, force: bool, resume: bool):

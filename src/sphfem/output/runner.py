@@ -1,6 +1,7 @@
 """What a run writes and when: series rows, snapshots, checkpoints, status."""
 
 import math
+import time
 from pathlib import Path
 
 from sphfem.fluid.eos import tait_pressure
@@ -10,6 +11,7 @@ from sphfem.output.series import Series
 from sphfem.output.vtk import Snapshots
 
 EPS = 1e-12
+PROGRESS_EVERY = 2.0  # s of wall time between progress writes to status.json
 
 
 class Outputs:
@@ -30,15 +32,18 @@ class Outputs:
         self.snapshots = None
         self.solid_snapshots = []
         self.series = None
+        self.wall_start = self.last_progress = time.perf_counter()
+        self.t_start = 0.0
 
     def start_state(self, state):
         sim = self.sim
         resume_t = None
         if self.resume:
             arrays, scalars = read_checkpoint(self.folder / "checkpoint.h5")
+            # a scalar a checkpoint lacks (written before it existed) takes its default
             state = type(state)(
                 **{k: arrays[k] for k in state.ARRAYS},
-                **{k: scalars[k].item() for k in state.SCALARS},
+                **{k: scalars[k].item() for k in state.SCALARS if k in scalars},
             )
             sim.energy0 = float(scalars["energy0"])
             for body in sim.solids:
@@ -49,6 +54,7 @@ class Outputs:
                 float(scalars["next_ckpt"]),
             )
             resume_t = state.t
+            self.t_start = state.t
         path = None if self.folder is None else self.folder / "series.h5"
         self.series = Series(sim.series_columns(), path, resume_until=resume_t)
         if self.folder is not None and self.snap_dt > 0:
@@ -88,6 +94,7 @@ class Outputs:
         if self._due(t, self.next_series, final):
             self.series.append(self.sim.measure(state, kin, fld, vel_n, rho_n))
             self.next_series = self._advance(t, self.next_series, self.series_dt)
+            self.report_progress(state)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
             for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
                 snaps.write(
@@ -110,6 +117,23 @@ class Outputs:
                     "id": state.ids,
                 },
             )
+
+    def report_progress(self, state, every=PROGRESS_EVERY):
+        """status.json's simulated time, at most every `every` wall seconds, for a
+        sweep's progress table (with the wall time this process has run, for an ETA)."""
+        now = time.perf_counter()
+        if self.folder is None or now - self.last_progress < every:
+            return
+        self.last_progress = now
+        write_status(
+            self.folder,
+            state="running",
+            t=state.t,
+            step=state.step,
+            end_time=self.sim.case.end_time,
+            t_start=self.t_start,
+            wall_s=now - self.wall_start,
+        )
 
     def after_step(self, state):
         if self.folder is None or self.ckpt_dt <= 0 or state.t < self.next_ckpt - EPS:

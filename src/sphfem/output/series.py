@@ -24,10 +24,14 @@ class Series:
         if self.path is None:
             return
         if resume_until is not None and self.path.exists():
-            with h5py.File(self.path, "r") as f:
-                keep = np.asarray(f["t"][:]) <= resume_until + 1e-12
+            # read as an SWMR reader: a writer killed outright (SIGKILL) leaves the file
+            # marked open for writing, which a plain read refuses; every row up to the
+            # checkpoint was flushed long before
+            with h5py.File(self.path, "r", swmr=True) as f:
+                n = min(len(f[c]) for c in columns)
+                keep = np.asarray(f["t"][:n]) <= resume_until + 1e-12
                 for c in columns:
-                    self.rows[c] = list(np.asarray(f[c][:])[keep])
+                    self.rows[c] = np.asarray(f[c][:n], dtype=float)[keep].tolist()
         self._h5 = h5py.File(self.path, "w", libver="latest")
         for c, unit in columns.items():
             d = self._h5.create_dataset(
@@ -64,6 +68,14 @@ class Series:
 
 
 def read_series(folder: Path) -> dict[str, np.ndarray]:
-    """The series a run folder holds (FOLDER/series.h5), column -> array."""
-    with h5py.File(Path(folder) / "series.h5", "r", swmr=True) as f:
-        return {c: np.asarray(f[c][:], dtype=float) for c in f}
+    """The series a run folder holds, column -> array: FOLDER/series.h5 (also while the
+    run writes it), or the CSV copy where the HDF5 file is not kept (a committed run)."""
+    folder = Path(folder)
+    if (folder / "series.h5").exists():
+        with h5py.File(folder / "series.h5", "r", swmr=True) as f:
+            return {c: np.asarray(f[c][:], dtype=float) for c in f}
+    with open(folder / "series.csv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    names = [h.split(" [")[0] for h in rows[0]]
+    values = np.array(rows[1:], dtype=float).reshape(-1, len(names))
+    return {c: values[:, k].copy() for k, c in enumerate(names)}

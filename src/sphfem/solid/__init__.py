@@ -1,4 +1,4 @@
-"""Total-Lagrangian finite elements for elastic baffles and plates (METHOD.md section 3).
+"""Total-Lagrangian finite elements for elastic baffles and plates (docs/method.md section 3).
 
 mesh.py builds structured quadrilateral meshes and their boundary; element.py
 is the four-node quadrilateral with incompatible modes (St Venant-Kirchhoff);

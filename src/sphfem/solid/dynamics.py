@@ -1,4 +1,4 @@
-"""Time integration (Wilson-theta, METHOD.md section 3) and the static Newton solver."""
+"""Time integration (Wilson-theta, docs/method.md section 3) and the static Newton solver."""
 
 from dataclasses import dataclass, replace
 
@@ -133,7 +133,7 @@ class WilsonTheta:
 
 @njit(cache=True)
 def wilson_update(u, v, a, du_tau, dt, theta):
-    """State at t + dt from the increment du_tau at t + tau (METHOD.md section 3):
+    """State at t + dt from the increment du_tau at t + tau (docs/method.md section 3):
     da = ((6/tau^2) du_tau - (6/tau) v - 3 a) / theta, dv = dt a + dt/2 da,
     du = dt v + dt^2/2 a + dt^2/6 da. Returns (u, v, a, du) at t + dt."""
     tau = theta * dt

@@ -10,9 +10,10 @@ interrupted one continues from its last checkpoint.
 import csv
 import itertools
 import json
+import os
 import re
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -33,9 +34,12 @@ class Variant:
     """One run of a sweep: its settings (KEY=VALUE texts) and its folder's name."""
 
     settings: tuple[str, ...]
+    label: str | None = None  # the folder's name; default: from the settings
 
     @property
     def name(self) -> str:
+        if self.label:
+            return self.label
         parts = [re.sub(r"[^A-Za-z0-9._+-]", "_", s.replace("=", "-")) for s in self.settings]
         return "__".join(parts) or "base"
 
@@ -111,10 +115,28 @@ def summarise(series: dict, spacing: float | None) -> dict:
     return out
 
 
-def run_variant(case_file, variant: Variant, root, settings=(), threads=1) -> dict:
-    """Run (or read back, or resume) one variant in ROOT/<name>; its row of the table."""
+def exit_with(parent: int, poll: float = 0.5) -> None:
+    """End this worker process when process `parent` is gone: a sweep killed outright
+    (SIGKILL) takes its runs with it, instead of leaving them to finish unwatched, and
+    its next start resumes them from their checkpoints."""
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(poll)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def run_variant(case_file, variant: Variant, root, settings=(), threads=1, parent=None) -> dict:
+    """Run (or read back, or resume) one variant in ROOT/<name>; its row of the table.
+    `parent`: the pid of the sweep that spawned this worker (see `exit_with`)."""
     import numba
 
+    if parent is not None:
+        exit_with(parent)
     from sphfem.simulation import Simulation, SimulationUnstable
 
     if threads:
@@ -163,13 +185,32 @@ def write_table(rows: list[dict], path: Path) -> None:
         w.writerows(rows)
 
 
-def run_sweep(case_file, varies, out, settings=(), workers=1, threads=1, report=None):
-    """Every variant of `varies` (see `variants`) into OUT/<name>, `workers` processes of
-    `threads` Numba threads each; OUT/sweep.csv holds the table (rewritten as runs end).
-    `report(row)` is called as each run ends. Returns the rows in the variants' order."""
-    out = Path(out)
+def run_sweep(
+    case_file,
+    varies,
+    out,
+    settings=(),
+    workers=1,
+    threads=1,
+    report=None,
+    scheduler=None,
+    tick=None,
+):
+    """Every variant of `varies` (see `variants`) into OUT/<name>; see `run_variants`."""
     todo = variants(varies)
     check_variants(case_file, todo, settings)
+    return run_variants(case_file, todo, out, settings, workers, threads, report, scheduler, tick)
+
+
+def run_variants(
+    case_file, todo, out, settings=(), workers=1, threads=1, report=None, scheduler=None, tick=None
+):
+    """Run the variants into OUT/<name>: `workers` processes of `threads` Numba threads
+    each on this machine, or on the Dask cluster at `scheduler` (tcp://host:port; its
+    workers must see OUT). OUT/sweep.csv holds the table, rewritten as runs end;
+    `report(row)` is called as each ends, `tick()` every second or two while they go on
+    (a progress display; see `progress`). Returns the rows in the variants' order."""
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows: dict[str, dict] = {}
 
@@ -179,13 +220,48 @@ def run_sweep(case_file, varies, out, settings=(), workers=1, threads=1, report=
         if report is not None:
             report(row)
 
-    if workers <= 1:
-        for v in todo:
-            done(run_variant(case_file, v, out, settings, threads))
-    else:
+    args = [(case_file, v, out, tuple(settings), threads) for v in todo]
+    if scheduler is None and workers <= 1 and tick is None:
+        for a in args:
+            done(run_variant(*a))
+    elif scheduler is None:
         # spawned workers: each its own Numba thread pool, no state shared with this one
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(run_variant, case_file, v, out, settings, threads) for v in todo]
-            for f in as_completed(futures):
-                done(f.result())
+        with ProcessPoolExecutor(max(workers, 1), mp_context=get_context("spawn")) as pool:
+            parent = os.getpid()
+            _collect([pool.submit(run_variant, *a, parent) for a in args], done, tick)
+    else:
+        from distributed import Client
+
+        with Client(scheduler) as client:
+            # pure=False: a run is not a cacheable function of its arguments (it resumes)
+            _collect([client.submit(run_variant, *a, pure=False) for a in args], done, tick)
     return [rows[v.name] for v in todo]
+
+
+def _collect(futures, done, tick, poll=1.0):
+    """Pass each future's row to `done` as it finishes, calling `tick` in between."""
+    pending = list(futures)
+    while pending:
+        finished = [f for f in pending if f.done()]
+        for f in finished:
+            pending.remove(f)
+            done(f.result())
+        if tick is not None:
+            tick()
+        if pending and not finished:
+            time.sleep(poll)
+
+
+def progress(out, todo) -> list[dict]:
+    """Each variant's progress from its folder: state, simulated time, end time and an
+    ETA [s] from the rate its process has run at (None before it has one)."""
+    rows = []
+    for v in todo:
+        status = read_status(Path(out) / v.name) or {"state": "waiting"}
+        t, end = status.get("t"), status.get("end_time")
+        eta = None
+        wall, t0 = status.get("wall_s"), status.get("t_start", 0.0)
+        if status["state"] == "running" and wall and t is not None and end and t > t0:
+            eta = wall / (t - t0) * (end - t)
+        rows.append({"run": v.name, "state": status["state"], "t": t, "end_time": end, "eta": eta})
+    return rows

@@ -1,0 +1,66 @@
+"""The paper's study: its tank with its baffle (examples/headline_baffle.toml) for each of
+its baffle moduli, one run folder each under OUT/runs, at the paper's resolution or a
+coarse preset. Above the loop: it uses the sweep, which uses only what a user's script
+could.
+"""
+
+from pathlib import Path
+
+from sphfem.examples import examples_folder
+from sphfem.study.sweep import Variant, check_variants, run_variants
+
+# The paper's seven moduli [Pa], stiffest first (its Figs. 3-4)
+PAPER_MODULI = (1e11, 1e10, 1e9, 1e8, 5e7, 1e7, 2e6)
+# dx [m]: the paper's 1.5 mm, or 3 mm for a quick look (a 5 s run in minutes)
+PRESETS = {"paper": 0.0015, "coarse": 0.003}
+# the free surface along the whole tank at every series row (the paper's Fig. 6), and
+# snapshots for the particle figures and the animation
+PROFILE_POINTS = 61
+SNAPSHOT_INTERVAL = 0.05
+YOUNG = "solids.0.material.young"
+
+
+def paper_case() -> Path:
+    return examples_folder() / "headline_baffle.toml"
+
+
+def run_name(young: float) -> str:
+    return f"E{young:.0e}"
+
+
+def study_settings(spacing: float, end_time: float, extra=()) -> list[str]:
+    return [
+        f"resolution.spacing={spacing}",
+        f"end_time={end_time}",
+        f"probes.profile={PROFILE_POINTS}",
+        f"output.snapshot_interval={SNAPSHOT_INTERVAL}",
+        *extra,
+    ]
+
+
+def study_variants(moduli) -> list[Variant]:
+    return [Variant((f"{YOUNG}={e:g}",), label=run_name(e)) for e in moduli]
+
+
+def run_study(
+    out,
+    moduli=PAPER_MODULI,
+    spacing=PRESETS["paper"],
+    end_time=5.0,
+    workers=1,
+    threads=1,
+    scheduler=None,
+    settings=(),
+    report=None,
+    tick=None,
+    case_file=None,
+):
+    """Run (or read back, or resume) every modulus into OUT/runs/E<E>; the rows of
+    OUT/runs/sweep.csv. Every run's case is checked before the first starts."""
+    case_file = Path(case_file) if case_file else paper_case()
+    todo = study_variants(moduli)
+    common = study_settings(spacing, end_time, settings)
+    check_variants(case_file, todo, common)
+    return run_variants(
+        case_file, todo, Path(out) / "runs", common, workers, threads, report, scheduler, tick
+    )
