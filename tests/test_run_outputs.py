@@ -170,3 +170,44 @@ def test_the_series_csv_reads_back_as_the_hdf5_series(tmp_path):
     assert sorted(csv_) == sorted(h5) and len(h5["t"]) == 4
     for c in h5:
         assert np.array_equal(csv_[c], h5[c]), c
+
+
+def test_a_run_killed_outright_reads_as_killed_and_resumes_bit_for_bit(case_file, tmp_path):
+    """SIGKILL a run after its first checkpoint: its status reads "killed" (its process is
+    gone), its series up to the kill reads without repair, and --resume ends with the
+    series of the run left alone, bit for bit."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from sphfem.output.rundir import read_status
+    from sphfem.output.series import read_series
+
+    long = tmp_path / "long.toml"
+    long.write_text(tomli_w.dumps(CASE | {"end_time": 0.5, "output": {
+        "series_interval": 0.01, "checkpoint_interval": 0.1}}), encoding="utf-8")  # fmt: skip
+    whole = Simulation(load_case(long)).run(out=tmp_path / "whole").series
+    out = tmp_path / "cut"
+    cmd = [sys.executable, "-m", "sphfem.cli", "run", str(long), "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (out / "checkpoint.h5").exists():
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        proc.kill()
+    assert read_status(out)["state"] == "killed"
+    kept = read_series(out)  # readable as it was left
+    # the rows up to the first checkpoint (its own row is measured just after it is written)
+    assert 0.09 - 1e-9 <= kept["t"][-1] < 0.5
+    res = CliRunner().invoke(app, ["run", str(long), "--out", str(out), "--resume", "--quiet"])
+    assert res.exit_code == 0, res.output
+    resumed = read_series(out)
+    for k in whole:
+        assert np.array_equal(resumed[k], whole[k]), k

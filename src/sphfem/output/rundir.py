@@ -1,7 +1,9 @@
 """The run folder: what is in it, and refusing to overwrite a finished run."""
 
 import json
+import os
 import shutil
+import socket
 from pathlib import Path
 
 import tomli_w
@@ -14,12 +16,36 @@ class RunFolderError(RuntimeError):
 
 
 def read_status(folder: Path) -> dict | None:
+    """The folder's status.json; a run that says it is running but whose process on this
+    machine no longer exists (killed outright: SIGKILL, the out-of-memory killer, a power
+    cut) reads as state "killed"."""
     f = Path(folder) / STATUS
-    return json.loads(f.read_text(encoding="utf-8")) if f.exists() else None
+    if not f.exists():
+        return None
+    status = json.loads(f.read_text(encoding="utf-8"))
+    if status.get("state") == "running" and status.get("host") == socket.gethostname():
+        if not _alive(status.get("pid")):
+            status = status | {"state": "killed", "message": "its process no longer exists"}
+    return status
+
+
+def _alive(pid) -> bool:
+    if not isinstance(pid, int):
+        return True  # written before status.json named its process: cannot tell
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def write_status(folder: Path, **status):
-    """Write status.json whole or not at all (a sweep's progress table reads it)."""
+    """Write status.json whole or not at all (a sweep's progress table reads it); a
+    running run's status names its process (see `read_status`)."""
+    if status.get("state") == "running":
+        status = {**status, "pid": os.getpid(), "host": socket.gethostname()}
     path = Path(folder) / STATUS
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(status, indent=2) + "\n", encoding="utf-8")
