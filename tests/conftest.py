@@ -45,6 +45,25 @@ def resumed_after_crash(case, folder, t_cut):
     return Simulation(case).run(out=folder, resume=True).series
 
 
+def killed_when(cmd, ready, timeout=300.0, poll=0.02):
+    """Start command `cmd` (a list) and kill it with SIGKILL, no chance to clean up, as
+    soon as `ready()` is true; fails if it ended before."""
+    import signal
+    import subprocess
+    import time
+
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and proc.poll() is None and not ready():
+            time.sleep(poll)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        proc.kill()
+
+
 def sloshing_frequencies(length, depth, n, g=9.81):
     """Linear sloshing frequencies [rad/s] of a 2D rectangular tank, modes n."""
     k = np.asarray(n) * np.pi / length

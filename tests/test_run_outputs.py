@@ -11,7 +11,7 @@ from typer.testing import CliRunner
 
 from sphfem import Simulation, SimulationUnstable, load_case
 from sphfem.cli import app
-from tests.conftest import resumed_after_crash, tank_case
+from tests.conftest import killed_when, resumed_after_crash, tank_case
 
 CASE = {
     "name": "tiny",
@@ -176,10 +176,7 @@ def test_a_run_killed_outright_reads_as_killed_and_resumes_bit_for_bit(case_file
     """SIGKILL a run after its first checkpoint: its status reads "killed" (its process is
     gone), its series up to the kill reads without repair, and --resume ends with the
     series of the run left alone, bit for bit."""
-    import signal
-    import subprocess
     import sys
-    import time
 
     from sphfem.output.rundir import read_status
     from sphfem.output.series import read_series
@@ -190,18 +187,7 @@ def test_a_run_killed_outright_reads_as_killed_and_resumes_bit_for_bit(case_file
     whole = Simulation(load_case(long)).run(out=tmp_path / "whole").series
     out = tmp_path / "cut"
     cmd = [sys.executable, "-m", "sphfem.cli", "run", str(long), "--out", str(out), "--quiet"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and proc.poll() is None:
-            if (out / "checkpoint.h5").exists():
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the run ended before it could be killed"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    finally:
-        proc.kill()
+    killed_when(cmd, lambda: (out / "checkpoint.h5").exists())
     assert read_status(out)["state"] == "killed"
     kept = read_series(out)  # readable as it was left
     # the rows up to the first checkpoint (its own row is measured just after it is written)

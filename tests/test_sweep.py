@@ -2,8 +2,6 @@
 
 import csv
 import json
-import signal
-import subprocess
 import sys
 import time
 
@@ -14,6 +12,7 @@ from sphfem.case import CaseError
 from sphfem.cli import app
 from sphfem.output.rundir import read_status
 from sphfem.study.sweep import split_values, variants
+from tests.conftest import killed_when
 
 TANK = {
     "name": "sway",
@@ -88,20 +87,16 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_series(tmp_path):
     runner = CliRunner()
     assert runner.invoke(app, ["sweep", str(case_file), *vary, "--out", str(whole)]).exit_code == 0
     cmd = [sys.executable, "-m", "sphfem.cli", "sweep", str(case_file), *vary, "--out", str(cut)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     run = cut / "motion.x.amplitude-0.004"
-    try:
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and proc.poll() is None:
-            if (run / "checkpoint.h5").exists() and (read_status(run) or {}).get("t", 0) > 0.15:
-                break
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before it could be killed"
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    finally:
-        proc.kill()
-    assert read_status(run)["state"] == "running"  # killed: nothing said it ended
+    killed_when(
+        cmd,
+        lambda: (run / "checkpoint.h5").exists() and (read_status(run) or {}).get("t", 0) > 0.15,
+    )
+    # its worker ends with it (within a poll of half a second), and nothing said it ended
+    deadline = time.monotonic() + 10
+    while read_status(run)["state"] == "running" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert read_status(run)["state"] == "killed"
     res = runner.invoke(app, ["sweep", str(case_file), *vary, "--out", str(cut)])
     assert res.exit_code == 0, res.output
     assert json.loads((run / "summary.json").read_text())["resumed"] is True
