@@ -185,23 +185,6 @@ def write_table(rows: list[dict], path: Path) -> None:
         w.writerows(rows)
 
 
-def run_sweep(
-    case_file,
-    varies,
-    out,
-    settings=(),
-    workers=1,
-    threads=1,
-    report=None,
-    scheduler=None,
-    tick=None,
-):
-    """Every variant of `varies` (see `variants`) into OUT/<name>; see `run_variants`."""
-    todo = variants(varies)
-    check_variants(case_file, todo, settings)
-    return run_variants(case_file, todo, out, settings, workers, threads, report, scheduler, tick)
-
-
 def run_variants(
     case_file, todo, out, settings=(), workers=1, threads=1, report=None, scheduler=None, tick=None
 ):
