@@ -5,6 +5,7 @@ import json
 import sys
 import time
 
+import pytest
 import tomli_w
 from typer.testing import CliRunner
 
@@ -103,3 +104,93 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_series(tmp_path):
     a = (whole / "motion.x.amplitude-0.004" / "series.csv").read_text()
     b = (run / "series.csv").read_text()
     assert a == b
+
+
+def kill_worker_of(run, t_after):
+    """A thread that SIGKILLs the process running `run` (its status.json names it) once
+    the run has a checkpoint and has passed t_after; returns the thread and a list that
+    gets the pid it killed."""
+    import os
+    import signal
+    import threading
+
+    killed = []
+
+    def watch():
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:
+            status = read_status(run) or {}
+            if (run / "checkpoint.h5").exists() and status.get("t", 0) > t_after:
+                if status.get("state") == "running":
+                    os.kill(status["pid"], signal.SIGKILL)
+                    killed.append(status["pid"])
+                return
+            time.sleep(0.02)
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    return thread, killed
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """Two amplitudes of the swaying tank, 0.3 s with checkpoints every 0.1 s, and their
+    series run one after the other, left alone."""
+    from sphfem.study.sweep import run_variants
+
+    root = tmp_path_factory.mktemp("lost")
+    case = TANK | {"end_time": 0.3, "output": {"series_interval": 0.01, "checkpoint_interval": 0.1}}
+    case_file = root / "sway.toml"
+    case_file.write_text(tomli_w.dumps(case))
+    todo = variants(["motion.x.amplitude=0.004,0.002"])
+    run_variants(case_file, todo, root / "whole")
+    series = {v.name: (root / "whole" / v.name / "series.csv").read_text() for v in todo}
+    return case_file, todo, series
+
+
+def check_resumed_elsewhere(rows, out, series, victim):
+    assert [r["state"] for r in rows] == ["finished", "finished"]
+    lost = {r["run"]: r for r in rows}[victim]
+    assert lost["resumed"] is True and lost["resumed_from_s"] >= 0.1 - 1e-9
+    with open(out / "sweep.csv", encoding="utf-8") as fh:  # the table says so
+        assert {r["run"]: r for r in csv.DictReader(fh)}[victim]["resumed"] == "True"
+    for name, text in series.items():  # both as if left alone, bit for bit
+        assert (out / name / "series.csv").read_text() == text, name
+
+
+def test_a_sweep_whose_worker_dies_resumes_its_run_in_a_new_one(two_runs, tmp_path):
+    """Two runs on two worker processes; one worker is killed (SIGKILL) after its run's
+    first checkpoint. The pool it broke is replaced, the run resumes from its checkpoint
+    (and the other, whose worker the broken pool ended, from its own or from the start),
+    the table counts the lost worker, and both series equal those of the runs left
+    alone."""
+    from sphfem.study.sweep import run_variants
+
+    case_file, todo, series = two_runs
+    out = tmp_path / "sweep"
+    victim = todo[0].name
+    thread, killed = kill_worker_of(out / victim, 0.15)
+    rows = run_variants(case_file, todo, out, workers=2)
+    thread.join()
+    assert killed, "the run ended before its worker could be killed"
+    check_resumed_elsewhere(rows, out, series, victim)
+    assert {r["run"]: r for r in rows}[victim]["workers_lost"] == 1
+
+
+def test_a_dask_sweep_whose_worker_is_lost_resumes_its_run_on_another(two_runs, tmp_path):
+    """The same on a Dask cluster of two worker processes: the scheduler gives the lost
+    worker's run to another worker, which resumes it from its checkpoint."""
+    distributed = pytest.importorskip("distributed")
+    from sphfem.study.sweep import run_variants
+
+    case_file, todo, series = two_runs
+    out = tmp_path / "dask"
+    victim = todo[0].name
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        thread, killed = kill_worker_of(out / victim, 0.15)
+        rows = run_variants(case_file, todo, out, scheduler=cluster.scheduler_address)
+        thread.join()
+    assert killed, "the run ended before its worker could be killed"
+    check_resumed_elsewhere(rows, out, series, victim)

@@ -29,7 +29,8 @@ class CaseError(ValueError):
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # NaN and inf are no measure of anything a case holds
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 Positive = Annotated[float, Field(gt=0.0)]
@@ -240,6 +241,9 @@ class PressureLoad(Strict):
 Load = Annotated[PointLoad | PressureLoad, Field(discriminator="type")]
 
 
+MIN_ELEMENT_SIZE = 1e-6  # m: below it an element's Jacobian is lost to round-off
+
+
 class Solid(Strict):
     """A rectangular elastic plate meshed with four-node quadrilaterals."""
 
@@ -274,12 +278,27 @@ class Solid(Strict):
     )
     loads: list[Load] = Field(default_factory=list, description="loads of its own")
 
+    @model_validator(mode="after")
+    def _elements_resolvable(self):
+        for what, size in (
+            ("length", self.length / self.elements_along),
+            ("thickness", self.thickness / self.elements_through),
+        ):
+            if size < MIN_ELEMENT_SIZE:
+                raise ValueError(
+                    f"{what} = {getattr(self, what):g} m makes elements {size:.3g} m across; "
+                    f"allowed: at least {MIN_ELEMENT_SIZE:g} m (length / elements_along, "
+                    "thickness / elements_through)"
+                )
+        return self
+
     @field_validator("direction")
     @classmethod
     def _nonzero(cls, v):
-        if math.hypot(*v) == 0.0:
+        norm = math.hypot(*v)  # no overflow where a squared length would have one
+        if norm == 0.0:
             raise ValueError("must not be the zero vector")
-        return v
+        return (v[0] / norm, v[1] / norm)  # only its direction counts
 
 
 class Coupling(Strict):

@@ -1,6 +1,9 @@
 """Command line: `sphfem run CASE.toml --out DIR`, `check`, `sweep`, `plot`, `schema`,
 `examples`."""
 
+import os
+import signal
+import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -14,6 +17,7 @@ from rich.text import Text
 from sphfem.case import CaseError, load_case
 from sphfem.estimate import check_fits, machine_memory
 from sphfem.output.rundir import RunFolderError, check_folder
+from sphfem.output.runner import DiskFull
 from sphfem.simulation import Simulation, SimulationUnstable
 
 app = typer.Typer(
@@ -116,13 +120,24 @@ def run(
                 rate = (state.step - start["step"]) / max(time.perf_counter() - wall0, 1e-9)
                 progress.update(task, completed=state.t, step=state.step, step_rate=rate)
 
+        # a polite kill (a cluster's preemption, `kill`) closes the files and says so
+        signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
         try:
             result = sim.run(out=out, force=force, resume=resume, progress=report)
-        except SimulationUnstable as exc:
+        except (SimulationUnstable, DiskFull, MemoryError) as exc:
+            what = str(exc) if not isinstance(exc, MemoryError) else f"out of memory ({exc})"
             console.print(
-                f"[red]stopped:[/red] {exc}; results up to then are in {out}", highlight=False
+                f"[red]stopped:[/red] {what}; results up to then are in {out} "
+                f"(status.json says why)",
+                highlight=False,
             )
-            raise typer.Exit(3) from None
+            if getattr(exc, "hdf5_failed", False):
+                # HDF5 crashes at exit (SIGSEGV) after a write it could not finish; what
+                # it had written is flushed and status.json says why: leave at once
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os._exit(4)
+            raise typer.Exit(3 if isinstance(exc, SimulationUnstable) else 4) from None
         progress.update(task, completed=case.end_time, step=sim.state.step)
     rate = result.particles * result.steps / max(result.wall_time, 1e-9)
     throughput = f"{rate:.3g} particle-steps/s" if result.particles else "solid only"

@@ -65,7 +65,7 @@ def lattice_count(case: Case) -> int:
         nx = round(b.x[1] / dx) - round(b.x[0] / dx)
         ny = round(b.y[1] / dx) - round(b.y[0] / dx)
         n += max(nx, 0) * max(ny, 0)
-    return n
+    return n if n < 2**62 else math.inf  # beyond any machine (a spacing of 1e-300 m)
 
 
 def solid_bytes(case: Case) -> float:
@@ -117,9 +117,11 @@ def check_fits(case: Case, total: float | None = None) -> Estimate:
     fluid = BYTES_PER_PARTICLE * est.particles
     room = total - BASE_BYTES - solid_bytes(case)
     if fluid > 0 and room > 0:
-        dx = case.resolution.spacing * math.sqrt(fluid / room)
+        # the spacing at which the blocks' lattices would fill the room
+        area = sum((b.x[1] - b.x[0]) * (b.y[1] - b.y[0]) for b in case.fluid.blocks)
+        dx = math.sqrt(BYTES_PER_PARTICLE * area / room)
         raise CaseError(
-            f"resolution.spacing = {case.resolution.spacing:g}: {est.particles:,} particles "
+            f"resolution.spacing = {case.resolution.spacing:g}: {est.particles:,.0f} particles "
             f"need about {_size(est.memory_bytes)}, more than this machine's "
             f"{_size(total)}; allowed: spacing >= {_round_up(dx):g} m"
         )

@@ -59,11 +59,14 @@ REORDER_EVERY = 100
 
 
 class SimulationUnstable(RuntimeError):
-    """The run went unstable; the message says when and where."""
+    """The run went unstable; the message says when and where. `reason` names the kind
+    of stop in one word (status.json's reason): fluid_nan, left_tank, spill,
+    inside_solid, through_solid, solid_nan, solid_left_tank, solid_unresolved."""
 
-    def __init__(self, message, step, time, particle, position):
+    def __init__(self, message, step, time, particle, position, reason="unstable"):
         super().__init__(message)
         self.step, self.time, self.particle, self.position = step, time, particle, position
+        self.reason = reason
 
 
 def clear_of(body, pos, gap):
@@ -399,13 +402,14 @@ class Simulation:
             )
             self.check_solid(body, state.step, state.t, x_before)
             body.went_through = particles_through(body, old_pos, state.pos, radius, near)
-            for bad, what in (
-                (body.left_inside, "is inside solid {} after the contact correction"),
-                (body.went_through, "went through solid {} in this step"),
-            ):
+            for bad, what, reason in (
+                (body.left_inside, "is inside solid {} after the contact correction",
+                 "inside_solid"),
+                (body.went_through, "went through solid {} in this step", "through_solid"),
+            ):  # fmt: skip
                 if len(bad):
                     what = f"{what.format(body.name)} ({len(bad)} in all; the first)"
-                    raise self.unstable_particle(state, int(bad[0]), what)
+                    raise self.unstable_particle(state, int(bad[0]), what, reason)
 
     def advance_solids(self, kin, dt, step=-1):
         """Each solid from t to t + dt (the step numbered `step`) under gravity, frame
@@ -434,13 +438,13 @@ class Simulation:
         where = f"unstable at step {step}, t = {t:.6g} s: solid {body.name}"
         if failed == 1:
             raise SimulationUnstable(
-                f"{where} has a NaN/inf displacement", step, t, -1, (np.nan,) * 2
+                f"{where} has a NaN/inf displacement", step, t, -1, (np.nan,) * 2, "solid_nan"
             )
         if failed == 2:
             raise SimulationUnstable(
                 f"{where} left the tank: node {k} at (x, y) = ({x[k, 0]:.6g}, {x[k, 1]:.6g}) m "
                 "(solids have no contact with the tank's walls)",
-                step, t, -1, (float(x[k, 0]), float(x[k, 1])),
+                step, t, -1, (float(x[k, 0]), float(x[k, 1])), "solid_left_tank",
             )  # fmt: skip
         moved = float(np.hypot(*(x[k] - x_before[k])))
         raise SimulationUnstable(
@@ -448,7 +452,7 @@ class Simulation:
             f"({x[k, 0]:.6g}, {x[k, 1]:.6g}) m: more than the contact's reach h = "
             f"{self.case.h:.3g} m, so its motion is not resolved (the structure went "
             "unstable; [solver] iterations or a stiffer solid may help)",
-            step, t, -1, (float(x[k, 0]), float(x[k, 1])),
+            step, t, -1, (float(x[k, 0]), float(x[k, 1])), "solid_unresolved",
         )  # fmt: skip
 
     @property
@@ -488,17 +492,17 @@ class Simulation:
             return
         x, y = state.pos[i]
         if not np.all(np.isfinite([x, y, *state.vel[i], state.rho[i]])):
-            what = "became NaN/inf"
+            what, reason = "became NaN/inf", "fluid_nan"
+        elif y > H and not self.case.tank.lid:
+            what, reason = "left the tank over the top (open lid: spill)", "spill"
         elif y > H:
-            what = "left the tank over the top" + (
-                "" if self.case.tank.lid else " (open lid: spill)"
-            )
+            what, reason = "left the tank over the top", "left_tank"
         else:
-            what = "left the tank through a wall"
-        raise self.unstable_particle(state, i, what)
+            what, reason = "left the tank through a wall", "left_tank"
+        raise self.unstable_particle(state, i, what, reason)
 
     @staticmethod
-    def unstable_particle(state, i, what) -> SimulationUnstable:
+    def unstable_particle(state, i, what, reason) -> SimulationUnstable:
         """The error for particle i (array index) of `state`, saying when and where."""
         x, y = state.pos[i]
         return SimulationUnstable(
@@ -508,6 +512,7 @@ class Simulation:
             state.t,
             int(state.ids[i]),
             (float(x), float(y)),
+            reason,
         )
 
     # -- measurements --------------------------------------------------------------
@@ -666,12 +671,9 @@ class Simulation:
                 outputs.after_step(state)
                 if progress is not None:
                     progress(state)
-        except SimulationUnstable as exc:
-            outputs.close(failed=str(exc))
-            self.state = state
-            raise
         except BaseException as exc:
-            outputs.close(failed=f"interrupted: {exc!r}")
+            # every stop leaves its reason, time, step and place in status.json
+            outputs.close(stop=exc, state=state)
             self.state = state
             raise
         outputs.close()

@@ -6,15 +6,25 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from sphfem.output import faults
+
 
 def write_checkpoint(path: Path, arrays: dict[str, np.ndarray], scalars: dict[str, float]):
+    """The previous checkpoint stays whole until the new one is: a run killed or out of
+    disk space while writing resumes from the one before."""
     path = Path(path)
     tmp = path.with_suffix(".tmp")
-    with h5py.File(tmp, "w") as f:
-        for k, v in arrays.items():
-            f.create_dataset(k, data=v)
-        for k, v in scalars.items():
-            f.attrs[k] = v
+    try:
+        with h5py.File(tmp, "w") as f:
+            for i, (k, v) in enumerate(arrays.items()):
+                f.create_dataset(k, data=v)
+                if i == 0:
+                    faults.hit("checkpoint", tmp)
+            for k, v in scalars.items():
+                f.attrs[k] = v
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # gives back the space a full disk needs
+        raise
     os.replace(tmp, path)
 
 

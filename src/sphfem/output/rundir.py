@@ -59,7 +59,9 @@ def check_folder(folder: Path, resolved_case: dict, force: bool, resume: bool):
     has_content = folder.exists() and any(folder.iterdir())
     if resume:
         if status is None or not (folder / "checkpoint.h5").exists():
-            raise RunFolderError(f"{folder}: no checkpoint to resume from")
+            raise RunFolderError(
+                f"{folder}: no checkpoint to resume from (start the run again with --force)"
+            )
         if status.get("state") == "finished":
             raise RunFolderError(f"{folder}: the run is finished; nothing to resume")
         old = tomllib_load(folder / "case.toml")

@@ -1,10 +1,14 @@
 """What a run writes and when: series rows, snapshots, checkpoints, status."""
 
+import errno
 import math
+import shutil
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from sphfem.fluid.eos import tait_pressure
+from sphfem.output import faults
 from sphfem.output.checkpoint import read_checkpoint, write_checkpoint
 from sphfem.output.rundir import prepare, write_status
 from sphfem.output.series import Series
@@ -12,6 +16,15 @@ from sphfem.output.vtk import Snapshots
 
 EPS = 1e-12
 PROGRESS_EVERY = 2.0  # s of wall time between progress writes to status.json
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+
+
+class DiskFull(RuntimeError):
+    """A write failed for want of space; the message names the folder, the file and the
+    last checkpoint, which is intact."""
+
+    reason = "disk_full"
+    hdf5_failed = False  # an HDF5 file failed to write: the library may crash at exit
 
 
 class Outputs:
@@ -34,6 +47,53 @@ class Outputs:
         self.series = None
         self.wall_start = self.last_progress = time.perf_counter()
         self.t_start = 0.0
+        self.last_checkpoint = None  # its simulated time, once one is written or read
+        self.checkpoint_bytes = 0  # the size of the last checkpoint (or of the state)
+
+    @contextmanager
+    def writing(self, what: str, state, nbytes: int = 0):
+        """Write `what` (about `nbytes`), first making sure that the disk keeps room for
+        a checkpoint and the closing files after it (`reserve_bytes`), and turn a write
+        that still fails for want of space into DiskFull, saying where."""
+        if self.folder is None:
+            yield
+            return
+        free, need = shutil.disk_usage(self.folder).free, nbytes + self.reserve_bytes()
+        if free < need:
+            why = f"{free / 1e3:.0f} kB free, less than the {need / 1e3:.0f} kB it needs"
+            raise DiskFull(self.full(what, state, why))
+        try:
+            yield
+        except (OSError, RuntimeError) as exc:
+            # HDF5 reports a failed write as RuntimeError naming the errno in its text
+            if not (getattr(exc, "errno", None) in DISK_FULL or "errno = 28" in str(exc)):
+                raise
+            err = DiskFull(self.full(what, state, "No space left on device"))
+            err.hdf5_failed = isinstance(exc, RuntimeError)
+            raise err from exc
+
+    def full(self, what, state, why) -> str:
+        ckpt = (
+            "no checkpoint was written yet: start it again with --force"
+            if self.last_checkpoint is None
+            else f"its last checkpoint (t = {self.last_checkpoint:.6g} s) is intact: "
+            "free space and continue with --resume"
+        )
+        return (
+            f"the disk holding {self.folder} is full ({why} to write its {what}) at step "
+            f"{state.step}, t = {state.t:.6g} s; {ckpt}"
+        )
+
+    def reserve_bytes(self) -> int:
+        """Room kept for the next checkpoint (written beside the last one), the series'
+        CSV copy and status.json, so that a run stopped for space closes cleanly."""
+        rows = len(self.series.rows["t"]) + 1
+        return self.checkpoint_bytes + 24 * rows * len(self.series.units) + 16384
+
+    def snapshot_bytes(self, state) -> int:
+        """About what a snapshot takes (measured: 71 bytes a particle)."""
+        nodes = sum(len(b.mesh.nodes) for b in self.sim.solids)
+        return 80 * len(state.mass) + 60 * nodes + 4096 * (1 + len(self.sim.solids))
 
     def start_state(self, state):
         sim = self.sim
@@ -54,9 +114,18 @@ class Outputs:
                 float(scalars["next_ckpt"]),
             )
             resume_t = state.t
-            self.t_start = state.t
+            self.t_start = self.last_checkpoint = state.t
         path = None if self.folder is None else self.folder / "series.h5"
         self.series = Series(sim.series_columns(), path, resume_until=resume_t)
+        if self.folder is not None:
+            ckpt = self.folder / "checkpoint.h5"
+            self.checkpoint_bytes = (
+                ckpt.stat().st_size
+                if self.resume
+                else 8192
+                + sum(getattr(state, k).nbytes for k in state.ARRAYS)
+                + sum(a.nbytes for b in sim.solids for a in b.arrays().values())
+            )
         if self.folder is not None and self.snap_dt > 0:
             self.snapshots = Snapshots(self.folder / "snapshots")
             self.solid_snapshots = [
@@ -92,31 +161,39 @@ class Outputs:
     def at_step(self, state, kin, fld, vel_n, rho_n, final):
         t = state.t
         if self._due(t, self.next_series, final):
-            self.series.append(self.sim.measure(state, kin, fld, vel_n, rho_n))
+            row = self.sim.measure(state, kin, fld, vel_n, rho_n)
+            with self.writing("series", state):
+                self.series.append(row)
+                self.report_progress(state)
             self.next_series = self._advance(t, self.next_series, self.series_dt)
-            self.report_progress(state)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
-            for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
-                snaps.write(
-                    t,
-                    body.positions(),
-                    {"displacement": body.displacement()},
-                    cells=("quad", body.mesh.elements),
-                )
+            with self.writing("snapshot", state, self.snapshot_bytes(state)):
+                self.write_snapshot(state, vel_n, rho_n)
             self.next_snap = self._advance(t, self.next_snap, self.snap_dt)
-            if self.sim.scheme is None:
-                return
-            p = self.sim.scheme.p
-            self.snapshots.write(
+
+    def write_snapshot(self, state, vel_n, rho_n):
+        """The solids' and the particles' snapshot at the state's time."""
+        t = state.t
+        for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
+            snaps.write(
                 t,
-                state.pos,
-                {
-                    "velocity": vel_n,
-                    "density": rho_n,
-                    "pressure": tait_pressure(rho_n, p.rho0, p.c0),
-                    "id": state.ids,
-                },
+                body.positions(),
+                {"displacement": body.displacement()},
+                cells=("quad", body.mesh.elements),
             )
+        if self.sim.scheme is None:
+            return
+        p = self.sim.scheme.p
+        self.snapshots.write(
+            t,
+            state.pos,
+            {
+                "velocity": vel_n,
+                "density": rho_n,
+                "pressure": tait_pressure(rho_n, p.rho0, p.c0),
+                "id": state.ids,
+            },
+        )
 
     def report_progress(self, state, every=PROGRESS_EVERY):
         """status.json's simulated time, at most every `every` wall seconds, for a
@@ -136,10 +213,14 @@ class Outputs:
         )
 
     def after_step(self, state):
+        faults.hit("step")
         if self.folder is None or self.ckpt_dt <= 0 or state.t < self.next_ckpt - EPS:
             return
         self.next_ckpt = self._advance(state.t, self.next_ckpt, self.ckpt_dt)
-        self.checkpoint(state)
+        with self.writing("checkpoint", state, self.checkpoint_bytes):
+            self.checkpoint(state)
+        self.last_checkpoint = state.t
+        self.checkpoint_bytes = (self.folder / "checkpoint.h5").stat().st_size
 
     def checkpoint(self, state):
         scalars = {k: getattr(state, k) for k in state.SCALARS}
@@ -155,13 +236,53 @@ class Outputs:
         write_checkpoint(self.folder / "checkpoint.h5", arrays, scalars)
         write_status(self.folder, state="running", t=state.t, step=state.step)
 
-    def close(self, failed: str | None = None):
-        if self.series is not None:
-            self.series.close()
+    def close(self, stop: BaseException | None = None, state=None):
+        """Close the series (and write its CSV copy) and say in status.json how the run
+        ended: finished, or stopped by `stop` in `state` (see `stop_status`). On a full
+        disk what cannot be written is left; the files written before stay whole."""
+        try:
+            if self.series is not None:
+                self.series.close()
+        except OSError as exc:
+            if stop is None or exc.errno not in DISK_FULL:
+                raise
         if self.folder is None:
             return
-        last = self.series.rows["t"][-1] if self.series and self.series.rows["t"] else 0.0
-        if failed:
-            write_status(self.folder, state="failed", message=failed, t=last)
-        else:
+        if stop is None:
+            last = self.series.rows["t"][-1] if self.series and self.series.rows["t"] else 0.0
             write_status(self.folder, state="finished", t=last)
+            return
+        try:
+            write_status(self.folder, state="failed", **stop_status(stop, state))
+        except OSError as exc:
+            if exc.errno not in DISK_FULL:
+                raise
+
+
+def stop_status(stop: BaseException, state) -> dict:
+    """status.json's account of a stop: `reason` in one word, the message, the simulated
+    time and step, and where (particle and position) when a particle or node is at fault.
+
+    reason: what the error names (an instability's kind, disk_full), out_of_memory,
+    interrupted (Ctrl-C), terminated (SIGTERM), or error (anything else, with its type)."""
+    reason = getattr(stop, "reason", None)
+    if reason is None:
+        reason = {
+            MemoryError: "out_of_memory",
+            KeyboardInterrupt: "interrupted",
+        }.get(type(stop), "terminated" if isinstance(stop, SystemExit) else "error")
+    message = str(stop) or type(stop).__name__
+    if reason == "error":
+        message = f"{type(stop).__name__}: {message}"
+    status = {
+        "reason": reason,
+        "message": message,
+        "t": float(getattr(stop, "time", None) if hasattr(stop, "time") else state.t),
+        "step": int(getattr(stop, "step", None) if hasattr(stop, "step") else state.step),
+    }
+    if getattr(stop, "particle", -1) >= 0:
+        status["particle"] = int(stop.particle)
+    position = getattr(stop, "position", None)
+    if position is not None and all(math.isfinite(c) for c in position):
+        status["where"] = [float(c) for c in position]
+    return status

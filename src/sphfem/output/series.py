@@ -13,6 +13,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from sphfem.output import faults
+
 
 class Series:
     def __init__(self, columns: dict[str, str], path: Path | None = None, resume_until=None):
@@ -32,24 +34,31 @@ class Series:
                 keep = np.asarray(f["t"][:n]) <= resume_until + 1e-12
                 for c in columns:
                     self.rows[c] = np.asarray(f[c][:n], dtype=float)[keep].tolist()
-        self._h5 = h5py.File(self.path, "w", libver="latest")
+        # written beside and moved over the old file once it holds the kept rows: a run
+        # stopped here resumes from the old file
+        tmp = self.path.with_suffix(".h5.tmp")
+        self._h5 = h5py.File(tmp, "w", libver="latest")
         for c, unit in columns.items():
             d = self._h5.create_dataset(
                 c, data=np.asarray(self.rows[c], dtype=float), maxshape=(None,), chunks=(1024,)
             )
             d.attrs["unit"] = unit
         self._h5.swmr_mode = True
+        self._h5.flush()
+        tmp.replace(self.path)  # the open file goes on writing under its new name
 
     def append(self, row: dict[str, float]):
         for c in self.units:
             self.rows[c].append(float(row[c]))
         if self._h5 is not None:
             n = len(self.rows["t"])
-            for c in self.units:
+            for i, c in enumerate(self.units):
                 d = self._h5[c]
                 d.resize((n,))
                 d[n - 1] = self.rows[c][-1]
                 d.flush()
+                if i == 0:
+                    faults.hit("series", self.path)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {c: np.asarray(v, dtype=float) for c, v in self.rows.items()}
@@ -59,12 +68,19 @@ class Series:
             return
         self._h5.close()
         self._h5 = None
-        with open(self.path.with_suffix(".csv"), "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow([f"{c} [{u}]" if u else c for c, u in self.units.items()])
-            cols = [self.rows[c] for c in self.units]
-            for row in zip(*cols, strict=True):
-                w.writerow([repr(v) for v in row])
+        path = self.path.with_suffix(".csv")
+        tmp = path.with_suffix(".csv.tmp")
+        try:
+            with open(tmp, "w", newline="", encoding="utf-8") as fh:
+                w = csv.writer(fh)
+                w.writerow([f"{c} [{u}]" if u else c for c, u in self.units.items()])
+                cols = [self.rows[c] for c in self.units]
+                for row in zip(*cols, strict=True):
+                    w.writerow([repr(v) for v in row])
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        tmp.replace(path)
 
 
 def read_series(folder: Path) -> dict[str, np.ndarray]:
@@ -73,7 +89,9 @@ def read_series(folder: Path) -> dict[str, np.ndarray]:
     folder = Path(folder)
     if (folder / "series.h5").exists():
         with h5py.File(folder / "series.h5", "r", swmr=True) as f:
-            return {c: np.asarray(f[c][:], dtype=float) for c in f}
+            # a run stopped half-way through a row has written it to some columns only
+            n = min(len(f[c]) for c in f)
+            return {c: np.asarray(f[c][:n], dtype=float) for c in f}
     with open(folder / "series.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     names = [h.split(" [")[0] for h in rows[0]]

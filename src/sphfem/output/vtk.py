@@ -5,6 +5,8 @@ from pathlib import Path
 import meshio
 import numpy as np
 
+from sphfem.output import faults
+
 
 class Snapshots:
     def __init__(self, folder: Path, name: str = "fluid"):
@@ -34,6 +36,7 @@ class Snapshots:
             cells = ("vertex", np.arange(len(points)).reshape(-1, 1))
         mesh = meshio.Mesh(pts3, [cells], point_data=point_data)
         meshio.write(self.folder / fname, mesh, binary=True)
+        faults.hit("snapshot", self.folder / fname)
         self.entries.append((t, fname))
         self._write_pvd()
 
@@ -47,4 +50,8 @@ class Snapshots:
             f'    <DataSet timestep="{t!r}" group="" part="0" file="{f}"/>' for t, f in self.entries
         ]
         lines += ["  </Collection>", "</VTKFile>", ""]
-        (self.folder / f"{self.name}.pvd").write_text("\n".join(lines), encoding="utf-8")
+        # whole or not at all: a run stopped while writing it resumes from the old index
+        pvd = self.folder / f"{self.name}.pvd"
+        tmp = pvd.with_suffix(".pvd.tmp")
+        tmp.write_text("\n".join(lines), encoding="utf-8")
+        tmp.replace(pvd)

@@ -6,6 +6,7 @@ the stiffness matrix has a narrow band. The boundary is exposed as a closed
 chain of segments, counter-clockwise, each with its outward normal.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +56,7 @@ def plate_mesh(base, length, thickness, n_along, n_through, direction=(0.0, 1.0)
     if n_along < 1 or n_through < 1:
         raise ValueError("n_along and n_through must be >= 1")
     axis = np.asarray(direction, dtype=float)
-    axis = axis / np.linalg.norm(axis)
+    axis = axis / math.hypot(*axis)
     normal = np.array([-axis[1], axis[0]])
     s = np.linspace(0.0, length, n_along + 1)
     r = np.linspace(-0.5 * thickness, 0.5 * thickness, n_through + 1)

@@ -22,6 +22,7 @@ import numpy as np
 
 from sphfem.case import CaseError, load_case
 from sphfem.output.rundir import RunFolderError, read_status
+from sphfem.output.runner import DiskFull
 from sphfem.output.series import read_series
 
 SUMMARY = "summary.json"
@@ -148,6 +149,7 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
         return json.loads((folder / SUMMARY).read_text())
     case = load_case(case_file, settings=[*settings, *variant.settings])
     resume = (folder / "checkpoint.h5").exists() and status.get("state") != "finished"
+    resumed_from = checkpoint_time(folder) if resume else None
     sim = Simulation(case)
     wall = time.perf_counter()
     try:
@@ -159,12 +161,16 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
     except SimulationUnstable as exc:
         row["state"], row["message"] = "failed", str(exc)
         steps = sim.state.step
+    except (DiskFull, MemoryError) as exc:
+        # not the case's doing: no summary, so that the sweep's next start resumes it
+        return row | {"state": "stopped", "message": str(exc) or type(exc).__name__}
     except RunFolderError as exc:
         return row | {"state": "error", "message": str(exc)}
     series = read_series(folder)
     spacing = case.resolution.spacing if case.resolution else None
     row |= {
         "resumed": resume,
+        "resumed_from_s": resumed_from,
         "t_end": float(series["t"][-1]),
         "steps": int(steps),
         "wall_s": time.perf_counter() - wall,
@@ -172,6 +178,17 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
     row |= summarise(series, spacing)
     (folder / SUMMARY).write_text(json.dumps(row, indent=2) + "\n", encoding="utf-8")
     return row
+
+
+def checkpoint_time(folder: Path) -> float | None:
+    """The simulated time of the folder's checkpoint (None when it cannot be read)."""
+    import h5py
+
+    try:
+        with h5py.File(Path(folder) / "checkpoint.h5", "r") as f:
+            return float(f.attrs["t"])
+    except (OSError, KeyError):
+        return None
 
 
 def write_table(rows: list[dict], path: Path) -> None:
@@ -203,32 +220,86 @@ def run_variants(
         if report is not None:
             report(row)
 
-    args = [(case_file, v, out, tuple(settings), threads) for v in todo]
+    args = {v.name: (case_file, v, out, tuple(settings), threads) for v in todo}
     if scheduler is None and workers <= 1 and tick is None:
-        for a in args:
+        for a in args.values():
             done(run_variant(*a))
     elif scheduler is None:
-        # spawned workers: each its own Numba thread pool, no state shared with this one
-        with ProcessPoolExecutor(max(workers, 1), mp_context=get_context("spawn")) as pool:
-            parent = os.getpid()
-            _collect([pool.submit(run_variant, *a, parent) for a in args], done, tick)
+        run_in_processes(args, workers, done, tick)
     else:
         from distributed import Client
 
         with Client(scheduler) as client:
-            # pure=False: a run is not a cacheable function of its arguments (it resumes)
-            _collect([client.submit(run_variant, *a, pure=False) for a in args], done, tick)
+            # pure=False: a run is not a cacheable function of its arguments (it resumes).
+            # A worker lost while it runs one is the scheduler's to retry elsewhere
+            # (distributed.scheduler.allowed-failures times): the retry resumes from the
+            # run's checkpoint, and its row says resumed
+            futures = {client.submit(run_variant, *a, pure=False): n for n, a in args.items()}
+            _collect(futures, done, tick, lost=lambda name, exc: done(lost_row(args[name], exc)))
     return [rows[v.name] for v in todo]
 
 
-def _collect(futures, done, tick, poll=1.0):
-    """Pass each future's row to `done` as it finishes, calling `tick` in between."""
+MAX_LOSSES = 3  # times a run's worker may die before the sweep gives the run up
+
+
+def run_in_processes(args: dict, workers: int, done, tick) -> None:
+    """Each run in a pool of `workers` spawned processes. A worker that dies (killed, out
+    of memory) breaks the pool; the runs it held go to a new pool and resume from their
+    checkpoints, their rows counting `workers_lost`, up to MAX_LOSSES times a run."""
+    losses = dict.fromkeys(args, 0)
+    broken: list[str] = []
+
+    def lost(name, exc):
+        losses[name] += 1
+        if losses[name] > MAX_LOSSES:
+            done(lost_row(args[name], exc) | {"workers_lost": losses[name]})
+        else:
+            broken.append(name)
+
+    def finished(row):
+        done(row | {"workers_lost": losses[row["run"]]})
+
+    left = list(args)
+    while left:
+        # spawned workers: each its own Numba thread pool, no state shared with this one
+        with ProcessPoolExecutor(max(workers, 1), mp_context=get_context("spawn")) as pool:
+            parent = os.getpid()
+            futures = {pool.submit(run_variant, *args[n], parent): n for n in left}
+            _collect(futures, finished, tick, lost)
+        left = list(broken)
+        broken.clear()
+
+
+def lost_row(arg, exc) -> dict:
+    """The row of a run given up: its worker died every time."""
+    variant = arg[1]
+    message = f"its worker died each time it ran it ({type(exc).__name__}: {exc})"
+    return {"run": variant.name, **variant.values, "state": "lost", "message": message}
+
+
+def _collect(futures: dict, done, tick, lost=None, poll=1.0):
+    """Pass each future's row to `done` as it finishes, calling `tick` in between; a
+    future whose worker died (its pool broken, its Dask worker killed) goes to
+    `lost(name, exc)` instead. `futures`: future -> run name."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    worker_died = (BrokenProcessPool,)
+    try:
+        from distributed.scheduler import KilledWorker
+
+        worker_died += (KilledWorker,)
+    except ImportError:
+        pass
     pending = list(futures)
     while pending:
         finished = [f for f in pending if f.done()]
         for f in finished:
             pending.remove(f)
-            done(f.result())
+            exc = f.exception()
+            if exc is not None and lost is not None and isinstance(exc, worker_died):
+                lost(futures[f], exc)
+            else:
+                done(f.result())
         if tick is not None:
             tick()
         if pending and not finished:
