@@ -346,8 +346,9 @@ def test_a_particle_through_the_baffle_stops_the_run_saying_where():
         len(particles_through(body, corner, np.array([[0.1516, 0.0795], [0.1485, 0.04]]), case.h))
         == 0
     )
-    with pytest.raises(SimulationUnstable, match=r"went through solid baffle.*\(x, y\)"):
+    with pytest.raises(SimulationUnstable, match=r"went through solid baffle.*\(x, y\)") as e:
         sim.couple(st, sim.motion.kinematics(0.0), 1e-5, old, 1e-5)
+    assert e.value.reason == "through_solid"  # status.json's reason
     s = Simulation(case).run().series
     assert np.all(s["baffle_through"] == 0)
 
@@ -367,8 +368,9 @@ def test_a_solid_moving_farther_than_h_in_one_step_stops_the_run():
     dt = 1e-4
     # every free node thrown at 100 m/s (x and y): 1e-2 m in the step, beyond h = 6.65e-3 m
     body.state = replace(body.state, v=np.full_like(body.state.v, 100.0))
-    with pytest.raises(SimulationUnstable, match=r"solid baffle moved 0\.01\d* m in one step"):
+    with pytest.raises(SimulationUnstable, match=r"solid baffle moved 0\.01\d* m in one step") as e:
         sim.couple(st, sim.motion.kinematics(0.0), dt, st.pos.copy(), dt)
+    assert e.value.reason == "solid_unresolved"
     # a normal step of the same case moves it by far less and passes the check
     sim = Simulation(case)
     sim.couple(sim.state, sim.motion.kinematics(0.0), dt, sim.state.pos.copy(), dt)

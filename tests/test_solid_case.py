@@ -115,7 +115,7 @@ def test_a_point_off_its_plate_and_plates_that_overlap_are_named():
         case_from_dict(crossing)
 
 
-def test_a_solid_leaving_the_tank_stops_the_run_saying_where():
+def test_a_solid_leaving_the_tank_stops_the_run_saying_where(tmp_path):
     """Solids have no contact with the tank's walls, so a node past one stops the run. A
     free plate (clamp = "none") dropped from 10 mm falls freely (Wilson-theta integrates a
     uniform acceleration exactly) and the run stops in the step that carries it below the
@@ -142,7 +142,10 @@ def test_a_solid_leaving_the_tank_stops_the_run_saying_where():
         ],
     )
     with pytest.raises(SimulationUnstable, match=r"solid plate left the tank: node \d+") as err:
-        Simulation(case).run()
+        Simulation(case).run(out=tmp_path / "fall")
+    status = json.loads((tmp_path / "fall" / "status.json").read_text())  # says so too
+    assert status["reason"] == "solid_left_tank" and status["step"] == err.value.step
+    assert status["t"] == err.value.time and status["where"][1] < 0.0
     hit = np.sqrt(2 * (y0 - 0.0015) / 9.81)
     assert hit <= err.value.time < hit + dt
     assert err.value.position[1] < 0.0
