@@ -81,3 +81,29 @@ def test_the_study_on_a_dask_cluster_gives_the_same_runs(local, tmp_path):
     for name in ("E1e+09", "E2e+06"):  # deterministic: the same bits as the local pool's
         a = (local / "runs" / name / "series.csv").read_text()
         assert (out / "runs" / name / "series.csv").read_text() == a
+
+
+def test_the_sensitivity_set_runs_each_change_alone_and_reports_it(tmp_path):
+    """`--sensitivity` (no moduli) for a short time: six runs at E = 1e7, each with its one
+    change in its case (dx = 2 mm, a lid at 0.2 m, steel, damping, 79 mm of water); the
+    shallower water presses on the wall's bottom probe as rho g (depth - 5 mm), against
+    the base's, at the start (the lattice's depth: 26 rows of 3 mm); the report has a row
+    for each and the resolution's rows."""
+    out = tmp_path / "sens"
+    res = CliRunner().invoke(app, ["study", "--out", str(out), "--moduli", "", "--sensitivity",
+                                   "--end", "0.03", "--workers", "2", "--quiet"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    cases = {p.parent.name: p.read_text() for p in (out / "sensitivity").glob("*/case.toml")}
+    assert len(cases) == 6 and all("young = 10000000.0" in c for c in cases.values())
+    assert "spacing = 0.002" in cases["dx_2mm"] and "spacing = 0.003" in cases["base"]
+    assert "lid = true" in cases["lid_0.2m"] and "density = 7850.0" in cases["steel"]
+    assert "damping = 4.5" in cases["damping"] and "0.079" in cases["depth_79mm"]
+    p0 = {n: read_series(out / "sensitivity" / n)["p_left_wall_bottom"][0]
+          for n in ("base", "depth_79mm")}  # fmt: skip
+    expected = (0.078 - 0.005) / (0.099 - 0.005)  # the lattices' surfaces, 26 and 33 rows
+    assert abs(p0["depth_79mm"] / p0["base"] / expected - 1) < 0.03
+    report = (out / "report.md").read_text()
+    assert "## What the paper leaves open, and the resolution" in report
+    for name in ("dx_2mm", "base", "lid_0.2m", "steel", "damping", "depth_79mm"):
+        assert f"| {name} | " in report
+    assert "| 3 | " in report and "| 2 | " in report  # the resolution's rows

@@ -203,7 +203,8 @@ def sweep(
         rows = run_variants(
             case_file, todo, out, settings or [], workers, threads, report, scheduler, tick
         )
-    _sweep_outcome(rows, out / "sweep.csv")
+    if not _sweep_outcome(rows, out / "sweep.csv"):
+        raise typer.Exit(3)
 
 
 @app.command()
@@ -222,16 +223,29 @@ def study(
     workers: Annotated[int, typer.Option(help="runs at once (processes)", min=1)] = 1,
     threads: Annotated[int, typer.Option(help="Numba threads per run", min=1)] = 1,
     scheduler: Annotated[str | None, typer.Option(help=SCHEDULER_HELP)] = None,
+    sensitivity: Annotated[
+        bool,
+        typer.Option(
+            help="also run what the paper leaves open (tank, baffle density, damping, depth) "
+            "and dx = 2 mm, each alone at E = 1e7 Pa, dx = 3 mm (OUT/sensitivity)"
+        ),
+    ] = False,
     quiet: Annotated[bool, typer.Option(help="no progress table")] = False,
     settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
 ):
     """The paper's study: its tank with its baffle for each modulus (OUT/runs/E<E>), then
     its figures and report (OUT/report.md). Run again, it skips finished runs and
     continues interrupted ones."""
-    from sphfem.study.paper import PRESETS, run_study, study_variants
+    from sphfem.study.paper import (
+        PRESETS,
+        run_sensitivity,
+        run_study,
+        sensitivity_variants,
+        study_variants,
+    )
 
     try:
-        values = [float(v) for v in moduli.split(",")]
+        values = [float(v) for v in moduli.split(",") if v.strip()]  # "": none
     except ValueError:
         console.print(
             f"[red]error:[/red] --moduli {moduli!r}: numbers, e.g. 1e9,1e7", highlight=False
@@ -242,16 +256,27 @@ def study(
         raise typer.Exit(2)
     dx = spacing or PRESETS[preset]
     todo = study_variants(values)
+    rows, more = [], []
     try:
-        with _progress_table(out / "runs", todo, quiet) as (report, tick):
-            rows = run_study(
-                out, values, dx, end, workers, threads, scheduler, settings or [], report, tick
-            )
+        if todo:
+            with _progress_table(out / "runs", todo, quiet) as (report, tick):
+                rows = run_study(out, values, dx, end, workers, threads, scheduler,
+                                 settings or [], report, tick)  # fmt: skip
+        if sensitivity:
+            with _progress_table(out / "sensitivity", sensitivity_variants(), quiet) as (
+                report,
+                tick,
+            ):
+                more = run_sensitivity(out, end, workers, threads, scheduler, settings or [],
+                                       report, tick)  # fmt: skip
     except CaseError as exc:
         console.print(f"[red]error:[/red] {exc}", highlight=False)
         raise typer.Exit(2) from None
     _report(out)
-    _sweep_outcome(rows, out / "runs" / "sweep.csv")
+    ok = all([_sweep_outcome(r, out / sub / "sweep.csv")
+              for r, sub in ((rows, "runs"), (more, "sensitivity")) if r])  # fmt: skip
+    if not ok:
+        raise typer.Exit(3)
 
 
 @app.command()
@@ -276,14 +301,14 @@ def _report(folder: Path) -> bool:
     return True
 
 
-def _sweep_outcome(rows, table):
+def _sweep_outcome(rows, table) -> bool:
+    """Say how many runs finished; whether all did."""
     states = [r["state"] for r in rows]
     console.print(
         f"{states.count('finished')} of {len(rows)} runs finished; table: {table}",
         highlight=False,
     )
-    if any(s != "finished" for s in states):
-        raise typer.Exit(3)
+    return all(s == "finished" for s in states)
 
 
 @contextmanager

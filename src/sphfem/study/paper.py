@@ -19,6 +19,23 @@ PROFILE_POINTS = 61
 SNAPSHOT_INTERVAL = 0.05
 YOUNG = "solids.0.material.young"
 
+# What the paper leaves open, and the resolution, each changed alone from the study's
+# case at E = 1e7 Pa (where the paper reports 27 mm), at dx = 3 mm to afford it (the
+# resolution's own rows at 2 mm, and at 1.5 mm the study's run): (folder, what it
+# changes, its settings). The report sets each beside the base run of the same dx.
+SENSITIVITY_YOUNG = 1e7
+SENSITIVITY_SPACING = 0.003
+SENSITIVITY = (
+    ("dx_2mm", "dx = 2 mm (3 mm)", ("resolution.spacing=0.002",)),
+    ("base", "the study's case at dx = 3 mm", ()),
+    ("lid_0.2m", "a closed tank 0.2 m high (open, 0.3 m)", ("tank.height=0.2", "tank.lid=true")),
+    ("steel", "baffle density 7850 kg/m3 (1100)", ("solids.0.material.density=7850",)),
+    ("damping", "damping mu = 4.5 1/s, about 5 % of critical at the dry first mode (none)",
+     ("solids.0.damping=4.5",)),
+    ("depth_79mm", "water 79 mm deep (100 mm): what the paper's 10,546 particles fill at "
+     "dx = 1.5 mm", ("fluid.blocks.0.y=[0.0, 0.079]",)),
+)  # fmt: skip
+
 
 def paper_case() -> Path:
     return examples_folder() / "headline_baffle.toml"
@@ -40,6 +57,26 @@ def study_settings(spacing: float, end_time: float, extra=()) -> list[str]:
 
 def study_variants(moduli) -> list[Variant]:
     return [Variant((f"{YOUNG}={e:g}",), label=run_name(e)) for e in moduli]
+
+
+def sensitivity_variants() -> list[Variant]:
+    return [Variant(tuple(settings), label=name) for name, _, settings in SENSITIVITY]
+
+
+def run_sensitivity(
+    out, end_time=5.0, workers=1, threads=1, scheduler=None, settings=(), report=None,
+    tick=None, case_file=None,
+):  # fmt: skip
+    """Run (or read back, or resume) the sensitivity set into OUT/sensitivity/<name>."""
+    case_file = Path(case_file) if case_file else paper_case()
+    todo = sensitivity_variants()
+    common = study_settings(SENSITIVITY_SPACING, end_time,
+                            [f"{YOUNG}={SENSITIVITY_YOUNG:g}", *settings])  # fmt: skip
+    check_variants(case_file, todo, common)
+    return run_variants(
+        case_file, todo, Path(out) / "sensitivity", common, workers, threads, report,
+        scheduler, tick,
+    )  # fmt: skip
 
 
 def run_study(

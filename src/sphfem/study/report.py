@@ -56,13 +56,17 @@ class Run:
         return self.info.get("state") == "finished"
 
 
+def load_run(f: Path) -> Run | None:
+    """The run in folder f, if it has ended with a summary."""
+    if (f / "summary.json").exists() and (f / "case.toml").exists():
+        info = json.loads((f / "summary.json").read_text())
+        return Run(f, load_case(f / "case.toml"), info, read_series(f))
+    return None
+
+
 def load_runs(folder) -> list[Run]:
     """The runs with a summary under FOLDER/runs, stiffest first."""
-    runs = []
-    for f in sorted((Path(folder) / "runs").glob("E*")):
-        if (f / "summary.json").exists() and (f / "case.toml").exists():
-            info = json.loads((f / "summary.json").read_text())
-            runs.append(Run(f, load_case(f / "case.toml"), info, read_series(f)))
+    runs = [r for f in sorted((Path(folder) / "runs").glob("E*")) if (r := load_run(f))]
     runs.sort(key=lambda r: -r.young)
     return runs
 
@@ -345,29 +349,100 @@ def comparison_lines(rows, fit) -> list[str]:
     return lines
 
 
+def sensitivity_lines(folder: Path, runs) -> list[str]:
+    """The sensitivity set's table (OUT/sensitivity), each run beside the base run of its
+    dx, and the resolution's rows (3, 2 mm and the study's own run at its dx); no lines
+    before any of its runs has ended."""
+    from sphfem.study.paper import SENSITIVITY, SENSITIVITY_YOUNG
+
+    done = {name: load_run(Path(folder) / "sensitivity" / name) for name, _, _ in SENSITIVITY}
+    done = {k: summary_row(r) for k, r in done.items() if r is not None}
+    if not done:
+        return []
+    base = done.get("base")
+    lines = [
+        "## What the paper leaves open, and the resolution",
+        "",
+        f"Each run changes one thing (in brackets: the study's value) from the study's case at "
+        f"E = {SENSITIVITY_YOUNG:.0e} Pa, at dx = 3 mm unless it says, and is set beside the "
+        "base run at dx = 3 mm (`sphfem study --sensitivity`).",
+        "",
+        "| run | changes | finished | largest tip ux [mm] | against the base | at t [s] | "
+        "tip frequency [Hz] | largest wall pressure [Pa] |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, what, _ in SENSITIVITY:
+        if name not in done:
+            lines.append(f"| {name} | {what} | not run yet | | | | | |")
+            continue
+        r = done[name]
+        change = (f"{100 * (r['max_tip_mm'] / base['max_tip_mm'] - 1):+.1f} %"
+                  if base and name != "base" else "")  # fmt: skip
+        lines.append(
+            f"| {name} | {what} | {'yes' if r['finished'] else 'no'} | {r['max_tip_mm']:.2f} "
+            f"| {change} | {r['t_max_tip']:.3f} | {r['tip_frequency_hz']:.2f} | "
+            f"{r['max_wall_pressure_pa']:.0f} |"
+        )
+    study = [summary_row(r) for r in runs if r.young == SENSITIVITY_YOUNG]
+    ladder = [done.get("base"), done.get("dx_2mm"), *study]
+    ladder = sorted((r for r in ladder if r), key=lambda r: -r["spacing"])
+    if len(ladder) > 1:
+        finest = ladder[-1]
+        lines += ["", f"The resolution at E = {SENSITIVITY_YOUNG:.0e} Pa:", ""]
+        lines += ["| dx [mm] | largest tip ux [mm] | against the finest |", "| --- | --- | --- |"]
+        for r in ladder:
+            change = 100 * (r["max_tip_mm"] / finest["max_tip_mm"] - 1)
+            lines.append(f"| {1e3 * r['spacing']:g} | {r['max_tip_mm']:.2f} | {change:+.1f} % |")
+    return ["", *lines]
+
+
 def write_report(folder, animate: float | None = 2e6) -> Path:
     """Figures, summary.csv and report.md of the study in FOLDER; the report's path."""
     folder = Path(folder)
     runs = load_runs(folder)
-    if not runs:
+    sensitivity = sensitivity_lines(folder, runs)
+    if not runs and not sensitivity:
         raise FileNotFoundError(f"{folder / 'runs'}: no finished or stopped run to report")
+    lines = ["# The paper's study: tip displacement against baffle stiffness", ""]
+    if runs:
+        lines += study_lines(folder, runs, animate)
+    path = folder / "report.md"
+    lines += sensitivity
+    if runs:
+        lines += ["", "## Figures", ""]
+        lines += [f"![{p.stem}](figures/{p.name})" + "\n" for p in study_figures(folder)]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path
+
+
+def study_figures(folder: Path) -> list[Path]:
+    """The figures the report shows, in its order (PNG and the animation)."""
+    figures = folder / "figures"
+    order = ["fig2_ground_motion", "fig3_tip_displacement", "fig4_max_tip", "fig5_normalised",
+             "fig6_free_surface", "snapshots"]  # fmt: skip
+    shown = [figures / f"{n}.png" for n in order if (figures / f"{n}.png").exists()]
+    return shown + sorted(figures.glob("animation_*.gif"))
+
+
+def study_lines(folder: Path, runs, animate) -> list[str]:
+    """The moduli's table and the comparison with the paper; makes the figures and
+    summary.csv on the way."""
     figures = folder / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     rows = [summary_row(r) for r in runs]
     write_summary(rows, folder / "summary.csv")
     fit = fit_linear_regime(rows)
-    made = fig_ground_motion(runs[0], figures)
-    made += fig_tip_time(runs, figures)
-    made += fig_max_tip(rows, fit, figures)
-    made += fig_normalised(runs, figures)
-    made += fig_profiles(runs, figures)
-    made += fig_snapshots(runs, figures)
+    fig_ground_motion(runs[0], figures)
+    fig_tip_time(runs, figures)
+    fig_max_tip(rows, fit, figures)
+    fig_normalised(runs, figures)
+    fig_profiles(runs, figures)
+    fig_snapshots(runs, figures)
     chosen = [r for r in runs if r.young == animate] or runs[-1:]
-    gif = animation(chosen[0], figures) if animate is not None else None
+    if animate is not None:
+        animation(chosen[0], figures)
     dx = sorted({r["spacing"] for r in rows})
     lines = [
-        "# The paper's study: tip displacement against baffle stiffness",
-        "",
         f"Made by `sphfem report {folder}` from the runs in `{folder}/runs` "
         f"(dx = {', '.join(f'{1e3 * d:g} mm' for d in dx)}; "
         f"{sum(r['finished'] for r in rows)} of {len(rows)} runs finished).",
@@ -383,12 +458,4 @@ def write_report(folder, animate: float | None = 2e6) -> Path:
             f"| {r['phase_deg']:.0f} | {r['tip_frequency_hz']:.2f} | "
             f"{r['max_wall_pressure_pa']:.0f} |"
         )
-    lines += ["", "## Beside the paper", "", *comparison_lines(rows, fit), "", "## Figures", ""]
-    for p in made:
-        if p.suffix == ".png":
-            lines += [f"![{p.stem}](figures/{p.name})", ""]
-    if gif is not None:
-        lines += [f"![animation](figures/{gif.name})", ""]
-    report = folder / "report.md"
-    report.write_text("\n".join(lines), encoding="utf-8")
-    return report
+    return [*lines, "", "## Beside the paper", "", *comparison_lines(rows, fit)]
