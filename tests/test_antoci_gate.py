@@ -50,6 +50,7 @@ def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
 
 @pytest.mark.xfail(
     strict=True,
+    raises=AssertionError,  # the 5 % bound missed; a crash is a failure
     reason="the reference's rubber (E = 12 MPa, plane strain) peaks at about 37 mm (-19.5 %); "
     "even the full initial head statically gives only 33.0 mm on this FE gate, below the "
     "measured 46 mm; the measurement implies E = 4-6 MPa (docs/validation.md)",
@@ -61,6 +62,46 @@ def test_the_horizontal_peak_is_within_5_percent_of_the_experiment(gate_run):
     )
     print(err.line())
     assert abs(err.peak_error) < 0.05
+
+
+# Today's measured response (docs/validation.md), pinned so that a regression of a
+# couple of millimetres in the gate's motion fails: (value, bound) in m and s
+TODAY = {
+    "contact": {"peak": (37.5e-3, 1.0e-3), "t_peak": (0.130, 0.015), "rms": (12.8e-3, 1.0e-3),
+                "peak_y": (11.4e-3, 1.0e-3)},
+    "wall_particles": {"peak": (33.4e-3, 1.0e-3)},
+}  # fmt: skip
+
+
+def gate_response(series):
+    s = series
+    x = history_error(s["t"], s["gate_ux_tip"], *read_reference(DATA / "antoci2007_exp_tip_x.dat"))
+    y = history_error(s["t"], s["gate_uy_tip"], *read_reference(DATA / "antoci2007_exp_tip_y.dat"))
+    span = s["t"] <= 0.4
+    t_peak = float(s["t"][span][np.argmax(s["gate_ux_tip"][span])])
+    return {"peak": x.peak, "t_peak": t_peak, "rms": x.rms, "peak_y": y.peak}
+
+
+def test_the_gate_response_stays_where_it_was_measured(gate_run):
+    """The contact coupling's horizontal peak (37.5 mm against the measured 46.0), its time
+    (0.130 s against 0.16; the peak is flat, so 15 ms), the RMS error against the
+    experiment (12.8 mm) and the vertical peak (11.4 mm against 17.1) each within 1 mm of
+    what docs/validation.md reports: the misses are known and stated, and a drift is seen."""
+    got = gate_response(gate_run.series)
+    print({k: round(v * 1e3, 2) for k, v in got.items()})
+    for k, (value, bound) in TODAY["contact"].items():
+        assert abs(got[k] - value) < bound, (k, got[k])
+
+
+def test_the_wall_particle_gate_response_stays_where_it_was_measured():
+    """With wall particles instead of the contact, the peak is 33.4 mm (-27.4 %)."""
+    case = load_case(ROOT / "examples" / "antoci_gate.toml",
+                     {"output": {"snapshot_interval": 0.0},
+                      "coupling": {"method": "wall_particles"}})  # fmt: skip
+    got = gate_response(Simulation(case).run().series)
+    print({k: round(v * 1e3, 2) for k, v in got.items()})
+    value, bound = TODAY["wall_particles"]["peak"]
+    assert abs(got["peak"] - value) < bound
 
 
 def test_the_measured_late_deflection_exceeds_the_gates_full_head_static_limit():

@@ -3,11 +3,13 @@
 import json
 
 import h5py
+import meshio
 import numpy as np
 import pytest
 
 from sphfem import CaseError, Simulation
 from sphfem.case import case_from_dict
+from sphfem.output.vtk import read_index
 from tests.conftest import resumed_after_crash
 
 E, NU, RHO, L, T = 1.0e7, 0.3, 7850.0, 0.08, 0.003
@@ -61,6 +63,10 @@ def test_suddenly_loaded_baffle_swings_about_its_static_deflection():
     assert np.ptp(balance) < 1e-2 * work.max()
 
 
+def snapshot_index(run) -> list[tuple[float, str]]:
+    return read_index(run / "snapshots" / "solid_baffle.pvd")
+
+
 def test_solid_run_writes_snapshots_and_resumes_bit_for_bit(tmp_path):
     case = baffle_case(
         output={"series_interval": 0.01, "snapshot_interval": 0.1, "checkpoint_interval": 0.2}
@@ -72,6 +78,15 @@ def test_solid_run_writes_snapshots_and_resumes_bit_for_bit(tmp_path):
         assert np.array_equal(full[k], resumed[k]), k
     pvd = (tmp_path / "full" / "snapshots" / "solid_baffle.pvd").read_text()
     assert pvd.count("<DataSet") == len(np.arange(0, case.end_time, 0.1)) + 1  # + the end
+    # the resumed run's snapshots: those written after its checkpoint (the kill came at
+    # 0.5 s, the checkpoint at 0.4 s) dropped from the index and written again, once each,
+    # each the same as the uninterrupted run's
+    full_snaps, cut_snaps = snapshot_index(tmp_path / "full"), snapshot_index(tmp_path / "cut")
+    assert cut_snaps == full_snaps
+    for _, name in full_snaps:
+        a, b = (meshio.read(tmp_path / run / "snapshots" / name) for run in ("full", "cut"))
+        assert np.array_equal(a.points, b.points), name
+        assert np.array_equal(a.point_data["displacement"], b.point_data["displacement"]), name
     assert json.loads((tmp_path / "full" / "status.json").read_text())["state"] == "finished"
     with h5py.File(tmp_path / "full" / "series.h5") as f:
         assert f["baffle_ux_tip"].attrs["unit"] == "m"

@@ -389,7 +389,12 @@ def plot(
     --at (PNG files in FOLDER)."""
     from sphfem.plots import plot_run
 
-    for f in plot_run(folder, columns, at):
+    try:
+        made = plot_run(folder, columns, at)
+    except (KeyError, FileNotFoundError) as exc:
+        console.print(f"[red]error:[/red] {exc.args[0] if exc.args else exc}", highlight=False)
+        raise typer.Exit(2) from None
+    for f in made:
         typer.echo(str(f))
 
 

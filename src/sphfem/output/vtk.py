@@ -8,6 +8,13 @@ import numpy as np
 from sphfem.output import faults
 
 
+def read_index(pvd: Path) -> list[tuple[float, str]]:
+    """(time, file) of each dataset of a ParaView collection (.pvd), in its order."""
+    import xml.etree.ElementTree as ET
+
+    return [(float(d.get("timestep")), d.get("file")) for d in ET.parse(pvd).iter("DataSet")]
+
+
 class Snapshots:
     def __init__(self, folder: Path, name: str = "fluid"):
         self.folder = Path(folder)
@@ -16,10 +23,7 @@ class Snapshots:
         self.entries: list[tuple[float, str]] = []
         pvd = self.folder / f"{name}.pvd"
         if pvd.exists():  # resuming: keep the entries already written
-            import xml.etree.ElementTree as ET
-
-            for ds in ET.parse(pvd).getroot().iter("DataSet"):
-                self.entries.append((float(ds.get("timestep")), ds.get("file")))
+            self.entries = read_index(pvd)
 
     def write(self, t: float, points: np.ndarray, data: dict[str, np.ndarray], cells=None):
         """Write one snapshot; points (N, 2); data arrays (N,) or (N, 2) per point;
