@@ -12,29 +12,46 @@ from sphfem.case import case_from_dict
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+def dry_plate_deflection(case) -> float:
+    """The mid-span deflection of the case's own FE plate (the same mesh, material and
+    clamps), dry, under the static load the water column should put on it: the
+    hydrostatic pressure of 2 m of water on its top face, plus its own weight."""
+    from sphfem.solid.body import SolidBody
+    from sphfem.solid.dynamics import static_solve
+
+    plate = SolidBody(case.solids[0], case.solver, case.tank)
+    s = plate.structure
+    top = np.nonzero(np.isclose(plate.mesh.boundary_normals()[:, 1], 1.0))[0]
+    load = s.pressure_load(1000.0 * 9.81 * 2.0, segments=top) + s.body_force(0.0, -9.81)
+    u, _ = static_solve(s, load)
+    return -s.asm.expand(u).reshape(-1, 2)[plate.point_nodes["mid"], 1]
+
+
 @pytest.mark.parametrize("method", ["contact", "wall_particles"])
 def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(method):
     """examples/hydrostatic_plate.toml (dx = 25 mm, 3,200 particles) run 2 s, with either
     coupling. With contact the water's particles rest on the plate's face, so the column
     first falls dx/2 onto it (245 J/m) and rings acoustically; with wall particles it
     stands on them from the start.
-    - Averaged over 1-2 s, the mid-span deflection is within 5 % of thin-plate theory
-      (6.8604e-5 m; the dry FE plate under the same load gives 7.0003e-5 m, its shear
-      included) and the water's force on the plate carries its weight within 5 %.
+    - Averaged over 1-2 s, the mid-span deflection is within 1 % of the same FE plate's,
+      dry, under the hydrostatic load and its weight (6.98e-5 m; thin-plate theory, which
+      leaves out the shear, gives 6.8604e-5 m), and the water's force on the plate is its
+      weight within 1 %: a coupling that carried 98 % of it would fail.
     - The water never holds more energy (kinetic + potential + compressive) than it
       started with, to 1 J/m: nothing but the plate does work on it.
     - The settled column stays where it is: over 1-2 s its centre of mass (a least-squares
       line through its potential energy over its weight) moves by less than 5 mm/s; the
       acoustic ringing moves it by +-3.5 mm about that line.
-    No particle ends a step inside the plate (the run would stop). Measured: contact
-    +1.5 %, force 99.8 %, energy at most +0.12 J/m over the start, drift -1.5 mm/s; wall
-    particles +1.8 %, 100.2 %, +0.00 J/m, -0.65 mm/s. Before the contact force went into
-    the predictor's acceleration the contact column sank 17.9 mm/s (its face layer's
-    density drifting low); a density correction tried for that instead made the water
-    gain 670 J/m in 1.4 s on a rigid plate."""
+    No particle ends a step inside the plate (the run would stop). Measured against the
+    dry plate: contact -0.5 %, force 99.8 %, energy at most +0.12 J/m over the start,
+    drift -1.5 mm/s; wall particles -0.2 %, 100.2 %, +0.00 J/m, -0.65 mm/s. Before the
+    contact force went into the predictor's acceleration the contact column sank 17.9
+    mm/s (its face layer's density drifting low); a density correction tried for that
+    instead made the water gain 670 J/m in 1.4 s on a rigid plate."""
     case = load_case(
         EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}, "end_time": 2.0}
     )
+    dry = dry_plate_deflection(case)
     s = Simulation(case).run().series
     t = s["t"]
     late = t >= 1.0
@@ -45,12 +62,13 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(metho
     gained = (water - water[0]).max()
     rate = np.polyfit(t[late], s["potential"][late], 1)[0] / weight  # m/s
     print(
-        f"mid-span {w:.4e} m ({100 * (w / 6.8604e-5 - 1):.1f} %), "
-        f"contact {force:.0f} N/m ({100 * force / weight:.1f} % of the weight), "
+        f"mid-span {w:.4e} m ({100 * (w / dry - 1):+.2f} % of the dry plate's {dry:.4e}, "
+        f"{100 * (w / 6.8604e-5 - 1):+.1f} % of thin-plate theory), "
+        f"contact {force:.0f} N/m ({100 * force / weight:.2f} % of the weight), "
         f"water energy at most {gained:+.2f} J/m over the start, drift {1e3 * rate:+.2f} mm/s"
     )
-    assert abs(w / 6.8604e-5 - 1) < 0.05
-    assert abs(force / weight - 1) < 0.05
+    assert abs(w / dry - 1) < 0.01
+    assert abs(force / weight - 1) < 0.01
     assert gained < 1.0
     assert abs(rate) < 5e-3
     if method == "contact":
@@ -193,10 +211,10 @@ def test_the_energy_ledger_of_an_unforced_impact_only_loses_energy():
     np.testing.assert_allclose(total + s["dissipated"], e0, rtol=1e-9)
 
 
-def baffle_tank(clamp, young=1.0e11, nudge=0.0):
+def baffle_tank(clamp, young=1.0e11, nudge=0.0, method="contact"):
     d = tomllib.loads((EXAMPLES / "headline_baffle.toml").read_text())
     d |= {"end_time": 1.0, "output": {"series_interval": 0.005}}
-    d |= {"coupling": {"method": "contact"}}  # the paper's coupling, whatever the example says
+    d |= {"coupling": {"method": method}}  # the paper's contact, whatever the example says
     d["resolution"]["spacing"] = 0.005
     d["solids"][0] |= {"clamp": clamp}
     d["solids"][0]["material"]["young"] = young
@@ -212,42 +230,33 @@ def baffle_tank(clamp, young=1.0e11, nudge=0.0):
 
 def test_a_very_stiff_baffle_sloshes_like_a_rigid_one():
     """The paper's tank with its baffle (dx = 5 mm, 1 s, 2.4 cycles of the 2.4 Hz sway):
-    the coupled run with E = 1e11 Pa against the same tank whose baffle has every node
-    fixed (clamp = "all": contact against an immobile obstacle, no structural solve).
-    "Within the noise", measured here: the sloshing is chaotic, so the rigid run with
-    every particle nudged by 1e-9 m already differs from itself (free surface at the
-    walls: up to 8.3 % RMS of the signal); the stiff run's free surface differs from the
-    rigid one's by less than twice that (measured 3.5 %, 6.9 % without shifting; with the
-    default shifting 5.2 %, 5.1 % against a floor of 5.4 %).
-    Wall pressures carry acoustic noise, so they are compared after a 0.05 s moving
-    average, against that noise (RMS of the rigid run's pressure about its moving
-    average): the difference is below it (measured 0.20, 0.36, 0.40 of the noise without
-    shifting; 0.32, 0.56, 0.43 with it)."""
-    rigid, stiff = baffle_tank("all"), baffle_tank("start")
-    nudged = baffle_tank("all", nudge=1e-9)
-    assert np.abs(rigid["baffle_ux_tip"]).max() == 0.0 and rigid["baffle_invaders"].max() > 0
+    the coupled run with E = 1e11 Pa, by the contact, against a rigid obstacle of the
+    baffle's shape held by wall particles (clamp = "all" and the wall-particle coupling:
+    no contact search and no structural solve, another discretisation of the same
+    boundary). The stiff tip moves 0.05 mm, 1 % of dx: the water cannot tell it from a
+    wall. Bounds set before measuring, for two discretisations of one wall at this dx:
+    the free surface at each wall within 10 % RMS of its signal, the wall pressures (a
+    0.05 s moving average: they carry acoustic noise) within 5 % of rho g H RMS."""
+    stiff = baffle_tank("start")
+    rigid = baffle_tank("all", method="wall_particles")
+    assert np.abs(rigid["baffle_ux_tip"]).max() == 0.0
+    assert 0 < np.abs(stiff["baffle_ux_tip"]).max() < 0.01 * 0.005
 
     def rms(x):
         return float(np.sqrt(np.mean(np.square(x))))
 
-    def surface_difference(a, b, probe):
-        return rms(a[probe] - b[probe]) / rms(a[probe] - a[probe].mean())
-
-    probes = ("eta_left", "eta_right")
-    floor = max(surface_difference(rigid, nudged, p) for p in probes)
-    for probe in probes:
-        ratio = surface_difference(rigid, stiff, probe)
-        print(f"{probe}: RMS difference {100 * ratio:.1f} % (noise floor {100 * floor:.1f} %)")
-        assert ratio < 2.0 * floor
+    for probe in ("eta_left", "eta_right"):
+        signal = rigid[probe] - rigid[probe].mean()
+        ratio = rms(stiff[probe] - rigid[probe]) / rms(signal)
+        print(f"{probe}: RMS difference {100 * ratio:.1f} % of the signal")
+        assert ratio < 0.10
     window = np.ones(10) / 10  # 0.05 s of 0.005 s rows
+    rho_g_h = 1000.0 * 9.81 * 0.1
     for probe in ("p_left_wall_bottom", "p_right_wall_bottom", "p_left_wall_mid"):
         a = np.convolve(rigid[probe], window, mode="valid")
         b = np.convolve(stiff[probe], window, mode="valid")
-        noise = rms(rigid[probe][5 : 5 + len(a)] - a)
-        print(
-            f"{probe}: smoothed difference {rms(a - b) / noise:.2f} of the noise ({noise:.0f} Pa)"
-        )
-        assert rms(a - b) < noise
+        print(f"{probe}: smoothed RMS difference {100 * rms(a - b) / rho_g_h:.2f} % of rho g H")
+        assert rms(a - b) < 0.05 * rho_g_h
 
 
 def sliding_contact(contact):
