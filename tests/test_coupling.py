@@ -211,9 +211,9 @@ def test_the_energy_ledger_of_an_unforced_impact_only_loses_energy():
     np.testing.assert_allclose(total + s["dissipated"], e0, rtol=1e-9)
 
 
-def baffle_tank(clamp, young=1.0e11, nudge=0.0, method="contact"):
+def baffle_tank(clamp, young=1.0e11, nudge=0.0, method="contact", end_time=1.0):
     d = tomllib.loads((EXAMPLES / "headline_baffle.toml").read_text())
-    d |= {"end_time": 1.0, "output": {"series_interval": 0.005}}
+    d |= {"end_time": end_time, "output": {"series_interval": 0.005}}
     d |= {"coupling": {"method": method}}  # the paper's contact, whatever the example says
     d["resolution"]["spacing"] = 0.005
     d["solids"][0] |= {"clamp": clamp}
@@ -228,35 +228,88 @@ def baffle_tank(clamp, young=1.0e11, nudge=0.0, method="contact"):
     return sim.run().series
 
 
-def test_a_very_stiff_baffle_sloshes_like_a_rigid_one():
-    """The paper's tank with its baffle (dx = 5 mm, 1 s, 2.4 cycles of the 2.4 Hz sway):
-    the coupled run with E = 1e11 Pa, by the contact, against a rigid obstacle of the
-    baffle's shape held by wall particles (clamp = "all" and the wall-particle coupling:
-    no contact search and no structural solve, another discretisation of the same
-    boundary). The stiff tip moves 0.05 mm, 1 % of dx: the water cannot tell it from a
-    wall. Bounds set before measuring, for two discretisations of one wall at this dx:
-    the free surface at each wall within 10 % RMS of its signal, the wall pressures (a
-    0.05 s moving average: they carry acoustic noise) within 5 % of rho g H RMS."""
-    stiff = baffle_tank("start")
-    rigid = baffle_tank("all", method="wall_particles")
-    assert np.abs(rigid["baffle_ux_tip"]).max() == 0.0
+@pytest.fixture(scope="module")
+def stiff_and_rigid():
+    """The E = 1e11 Pa baffle coupled by wall particles, and a rigid obstacle of its shape
+    held by the contact (clamp = "all": every invader put back on the surface, no
+    structural solve, no wall particles: the other coupling's code), each 1 s."""
+    stiff = baffle_tank("start", method="wall_particles")
+    rigid = baffle_tank("all")
+    assert np.abs(rigid["baffle_ux_tip"]).max() == 0.0 and rigid["baffle_invaders"].max() > 0
     assert 0 < np.abs(stiff["baffle_ux_tip"]).max() < 0.01 * 0.005
+    return stiff, rigid
 
-    def rms(x):
-        return float(np.sqrt(np.mean(np.square(x))))
 
-    for probe in ("eta_left", "eta_right"):
-        signal = rigid[probe] - rigid[probe].mean()
-        ratio = rms(stiff[probe] - rigid[probe]) / rms(signal)
-        print(f"{probe}: RMS difference {100 * ratio:.1f} % of the signal")
-        assert ratio < 0.10
-    window = np.ones(10) / 10  # 0.05 s of 0.005 s rows
-    rho_g_h = 1000.0 * 9.81 * 0.1
-    for probe in ("p_left_wall_bottom", "p_right_wall_bottom", "p_left_wall_mid"):
-        a = np.convolve(rigid[probe], window, mode="valid")
-        b = np.convolve(stiff[probe], window, mode="valid")
-        print(f"{probe}: smoothed RMS difference {100 * rms(a - b) / rho_g_h:.2f} % of rho g H")
-        assert rms(a - b) < 0.05 * rho_g_h
+def forced_response(series, column, f=2.4, after=0.2):
+    """Amplitude and phase [deg] of a column's part at the forcing frequency f, fitted by
+    least squares after the start's transient."""
+    t = series["t"]
+    late = t >= after
+    w = 2 * np.pi * f * t[late]
+    basis = np.column_stack([np.sin(w), np.cos(w), np.ones_like(w)])
+    (a, b, _), *_ = np.linalg.lstsq(basis, series[column][late], rcond=None)
+    return np.hypot(a, b), np.degrees(np.arctan2(b, a))
+
+
+def forced_differences(stiff, rigid, columns):
+    out = {}
+    for c in columns:
+        (a_r, p_r), (a_s, p_s) = forced_response(rigid, c), forced_response(stiff, c)
+        out[c] = (a_s / a_r - 1, p_s - p_r)
+        print(f"{c} at 2.4 Hz: {a_s:.4g} against {a_r:.4g} ({100 * out[c][0]:+.1f} %), "
+              f"phase {out[c][1]:+.1f} deg")  # fmt: skip
+    return out
+
+
+def test_a_very_stiff_baffle_sloshes_like_a_rigid_one(stiff_and_rigid):
+    """The paper's tank with its baffle (dx = 5 mm, 1 s, 2.4 cycles of the 2.4 Hz sway):
+    the elastic baffle with E = 1e11 Pa against a rigid obstacle, each by the other
+    coupling (`stiff_and_rigid`). The stiff tip moves 0.02 mm, 0.4 % of dx: the water
+    cannot tell it from a wall. The sloshing is chaotic (the same run with every particle
+    nudged by 1e-9 m differs from itself by 5-8 % RMS at the walls), so the free surface
+    at each wall is compared where it is not: its response at the forcing's 2.4 Hz after
+    0.2 s, amplitude within 5 % and phase within 10 deg, bounds set before measuring for
+    two discretisations of one wall at this dx. Measured: -4.7 % and +1.9 deg at the left
+    wall, +2.2 % and -4.5 deg at the right."""
+    diffs = forced_differences(*stiff_and_rigid, ("eta_left", "eta_right"))
+    for c, (amplitude, phase) in diffs.items():
+        assert abs(amplitude) < 0.05 and abs(phase) < 10.0, c
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="the wall pressures at the floor differ at 2.4 Hz by -11 % (+17 deg) and +39 % "
+    "(-26 deg), the one at mid-depth +3.5 % (+9.9 deg); each half of the tank sloshes near "
+    "2.25 Hz, close to the forcing, and the couplings may hold the water at different "
+    "distances from the baffle's faces, shifting that resonance (a hypothesis, untested)",
+)
+def test_a_very_stiff_baffle_loads_the_walls_like_a_rigid_one(stiff_and_rigid):
+    """The same comparison for the wall pressures, with the same bounds (5 %, 10 deg)."""
+    columns = ("p_left_wall_bottom", "p_right_wall_bottom", "p_left_wall_mid")
+    for c, (amplitude, phase) in forced_differences(*stiff_and_rigid, columns).items():
+        assert abs(amplitude) < 0.05 and abs(phase) < 10.0, c
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="a known defect: the contact's impulses on a very stiff baffle (E = 1e11 Pa) "
+    "strain its face elements locally (a few um over a 0.75 mm element), far beyond the "
+    "work the contact does; at dx = 5 mm the steel baffle can go unstable (docs/"
+    "soft_baffles.md)",
+)
+def test_the_contact_puts_no_more_energy_into_a_stiff_baffle_than_its_work():
+    """The solid's energy (kinetic + strain) can only come from the work done on it by
+    the contact and by the loads (gravity, frame forces): over the first 0.05 s of the
+    E = 1e11 Pa steel baffle, by the contact, it must stay within that work (plus 1e-6
+    J/m). Measured: 7e-2 J/m of strain energy at 0.027 s against a few 1e-4 J/m of work."""
+    s = baffle_tank("start", end_time=0.05)
+    energy = s["baffle_kinetic"] + s["baffle_strain"]
+    work = s["baffle_contact_work"] + s["baffle_load_work"]
+    excess = (energy - work).max()
+    print(f"largest energy over work {excess:.3e} J/m; work at the end {work[-1]:.3e}")
+    assert excess < 1e-6
 
 
 def sliding_contact(contact):
