@@ -119,14 +119,10 @@ def study_row(folder: Path) -> dict | None:
     info = json.loads(done.read_text())
     case = load_case(folder / "case.toml")
     stopped = None if info["state"] == "finished" else info.get("message", info["state"])
-    row = summary(
-        read_series(folder),
-        case.resolution.spacing,
-        case.end_time,
-        info["steps"],
-        info["wall_s"],
-        stopped,
-    )
+    series = read_series(folder)
+    # the run's own step count (a resumed run's summary counts those since the resume)
+    steps = int(series["step"][-1]) if "step" in series else info["steps"]
+    row = summary(series, case.resolution.spacing, case.end_time, steps, info["wall_s"], stopped)
     return row | {"young": case.solids[0].material.young, "resumed": info.get("resumed", False)}
 
 
@@ -140,7 +136,8 @@ def table(rows, command):
     for r in rows:
         fin = "yes" if r["finished"] else f"no, at {r.get('t_end', float('nan')):.3f} s"
         lines.append(
-            f"| {r['young']:.0e} | {fin} | {r['steps']} | {r['wall_s']:.0f} | "
+            f"| {r['young']:.0e} | {fin} | {r['steps']} | {r['wall_s']:.0f}"
+            f"{' (since its resume)' if r.get('resumed') else ''} | "
             f"{r['max_tip_mm']:.2f} | {r['pair_min_dx']:.3f} | {r['pair_median_dx']:.3f} | "
             f"{r['contact_work']:.4g} | {r['solid_energy']:.4g} |"
         )

@@ -172,8 +172,9 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
         "resumed": resume,
         "resumed_from_s": resumed_from,
         "t_end": float(series["t"][-1]),
-        "steps": int(steps),
-        "wall_s": time.perf_counter() - wall,
+        # the run's steps from its start (`steps` counts those of this process)
+        "steps": int(series["step"][-1]) if "step" in series else int(steps),
+        "wall_s": time.perf_counter() - wall,  # this process's (since a resume)
     }
     row |= summarise(series, spacing)
     (folder / SUMMARY).write_text(json.dumps(row, indent=2) + "\n", encoding="utf-8")
