@@ -1,6 +1,12 @@
 """Shared helpers: small cases built as data, the way a case file would be."""
 
 import json
+import os
+
+# pytest-xdist runs one worker a core: each takes one Numba thread (set before Numba is
+# imported), so that the workers do not fight over the cores
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np
 import pytest

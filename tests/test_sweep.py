@@ -80,7 +80,9 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_series(tmp_path):
     """A sweep's run killed mid-way (SIGKILL, no chance to clean up) after its first
     checkpoint: run again, the sweep continues it from that checkpoint, and its series
     equals, row for row and bit for bit, that of the same run left alone."""
-    case = TANK | {"end_time": 0.3, "output": {"series_interval": 0.01, "checkpoint_interval": 0.1}}
+    # long enough after the kill (at 0.15 s) for its worker to notice that its sweep is
+    # gone (it looks every 0.5 s) before the run could end
+    case = TANK | {"end_time": 1.0, "output": {"series_interval": 0.01, "checkpoint_interval": 0.1}}
     case_file = tmp_path / "sway.toml"
     case_file.write_text(tomli_w.dumps(case))
     vary = ["--vary", "motion.x.amplitude=0.004"]
