@@ -51,7 +51,7 @@ def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
 @pytest.mark.xfail(
     strict=True,
     raises=AssertionError,  # the 5 % bound missed; a crash is a failure
-    reason="the reference's rubber (E = 12 MPa, plane strain) peaks at about 37 mm (-19.5 %); "
+    reason="the reference's rubber (E = 12 MPa, plane strain) peaks at 37.5 mm (-18.5 %); "
     "even the full initial head statically gives only 33.0 mm on this FE gate, below the "
     "measured 46 mm; the measurement implies E = 4-6 MPa (docs/validation.md)",
 )

@@ -55,7 +55,7 @@ class Estimate:
         return out
 
 
-def lattice_count(case: Case) -> int:
+def lattice_count(case: Case) -> int | float:
     """The particles the water blocks' lattices hold (overlaps counted twice)."""
     if not case.fluid.blocks:
         return 0

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import tomli_w
 
+from sphfem.output.files import write_whole
+
 STATUS = "status.json"
 
 
@@ -46,10 +48,7 @@ def write_status(folder: Path, **status):
     running run's status names its process (see `read_status`)."""
     if status.get("state") == "running":
         status = {**status, "pid": os.getpid(), "host": socket.gethostname()}
-    path = Path(folder) / STATUS
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(status, indent=2) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_whole(Path(folder) / STATUS, json.dumps(status, indent=2) + "\n")
 
 
 def check_folder(folder: Path, resolved_case: dict, force: bool, resume: bool):

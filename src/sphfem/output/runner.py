@@ -19,6 +19,12 @@ PROGRESS_EVERY = 2.0  # s of wall time between progress writes to status.json
 DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
 
 
+def out_of_space(exc: BaseException) -> bool:
+    """Whether a write failed for want of space (HDF5 reports it as RuntimeError naming
+    the errno in its text, also when it later cannot close the file)."""
+    return getattr(exc, "errno", None) in DISK_FULL or "errno = 28" in str(exc)
+
+
 class DiskFull(RuntimeError):
     """A write failed for want of space; the message names the folder, the file and the
     last checkpoint, which is intact."""
@@ -65,8 +71,7 @@ class Outputs:
         try:
             yield
         except (OSError, RuntimeError) as exc:
-            # HDF5 reports a failed write as RuntimeError naming the errno in its text
-            if not (getattr(exc, "errno", None) in DISK_FULL or "errno = 28" in str(exc)):
+            if not out_of_space(exc):
                 raise
             err = DiskFull(self.full(what, state, "No space left on device"))
             err.hdf5_failed = isinstance(exc, RuntimeError)
@@ -243,8 +248,8 @@ class Outputs:
         try:
             if self.series is not None:
                 self.series.close()
-        except OSError as exc:
-            if stop is None or exc.errno not in DISK_FULL:
+        except (OSError, RuntimeError) as exc:
+            if stop is None or not out_of_space(exc):
                 raise
         if self.folder is None:
             return
@@ -255,7 +260,7 @@ class Outputs:
         try:
             write_status(self.folder, state="failed", **stop_status(stop, state))
         except OSError as exc:
-            if exc.errno not in DISK_FULL:
+            if not out_of_space(exc):
                 raise
 
 
@@ -277,8 +282,8 @@ def stop_status(stop: BaseException, state) -> dict:
     status = {
         "reason": reason,
         "message": message,
-        "t": float(getattr(stop, "time", None) if hasattr(stop, "time") else state.t),
-        "step": int(getattr(stop, "step", None) if hasattr(stop, "step") else state.step),
+        "t": float(getattr(stop, "time", state.t)),
+        "step": int(getattr(stop, "step", state.step)),
     }
     if getattr(stop, "particle", -1) >= 0:
         status["particle"] = int(stop.particle)

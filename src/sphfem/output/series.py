@@ -8,12 +8,14 @@ copy is written for pandas (pd.read_csv).
 """
 
 import csv
+import io
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from sphfem.output import faults
+from sphfem.output.files import write_whole
 
 
 class Series:
@@ -68,19 +70,13 @@ class Series:
             return
         self._h5.close()
         self._h5 = None
-        path = self.path.with_suffix(".csv")
-        tmp = path.with_suffix(".csv.tmp")
-        try:
-            with open(tmp, "w", newline="", encoding="utf-8") as fh:
-                w = csv.writer(fh)
-                w.writerow([f"{c} [{u}]" if u else c for c, u in self.units.items()])
-                cols = [self.rows[c] for c in self.units]
-                for row in zip(*cols, strict=True):
-                    w.writerow([repr(v) for v in row])
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        tmp.replace(path)
+        text = io.StringIO(newline="")
+        w = csv.writer(text)
+        w.writerow([f"{c} [{u}]" if u else c for c, u in self.units.items()])
+        cols = [self.rows[c] for c in self.units]
+        for row in zip(*cols, strict=True):
+            w.writerow([repr(v) for v in row])
+        write_whole(self.path.with_suffix(".csv"), text.getvalue())
 
 
 def read_series(folder: Path) -> dict[str, np.ndarray]:

@@ -6,6 +6,7 @@ import meshio
 import numpy as np
 
 from sphfem.output import faults
+from sphfem.output.files import write_whole
 
 
 def read_index(pvd: Path) -> list[tuple[float, str]]:
@@ -55,7 +56,4 @@ class Snapshots:
         ]
         lines += ["  </Collection>", "</VTKFile>", ""]
         # whole or not at all: a run stopped while writing it resumes from the old index
-        pvd = self.folder / f"{self.name}.pvd"
-        tmp = pvd.with_suffix(".pvd.tmp")
-        tmp.write_text("\n".join(lines), encoding="utf-8")
-        tmp.replace(pvd)
+        write_whole(self.folder / f"{self.name}.pvd", "\n".join(lines))

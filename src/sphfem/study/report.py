@@ -406,11 +406,11 @@ def write_report(folder, animate: float | None = 2e6) -> Path:
     lines = ["# The paper's study: tip displacement against baffle stiffness", ""]
     if runs:
         lines += study_lines(folder, runs, animate)
-    path = folder / "report.md"
     lines += sensitivity
     if runs:
         lines += ["", "## Figures", ""]
         lines += [f"![{p.stem}](figures/{p.name})" + "\n" for p in study_figures(folder)]
+    path = folder / "report.md"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
 

@@ -155,12 +155,10 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
     try:
         # a folder without a summary holds no finished result: without a checkpoint to
         # continue from, its run starts again
-        result = sim.run(out=folder, resume=resume, force=not resume)
+        sim.run(out=folder, resume=resume, force=not resume)
         row["state"], row["message"] = "finished", ""
-        steps = result.steps
     except SimulationUnstable as exc:
         row["state"], row["message"] = "failed", str(exc)
-        steps = sim.state.step
     except (DiskFull, MemoryError) as exc:
         # not the case's doing: no summary, so that the sweep's next start resumes it
         return row | {"state": "stopped", "message": str(exc) or type(exc).__name__}
@@ -172,8 +170,7 @@ def run_variant(case_file, variant: Variant, root, settings=(), threads=1, paren
         "resumed": resume,
         "resumed_from_s": resumed_from,
         "t_end": float(series["t"][-1]),
-        # the run's steps from its start (`steps` counts those of this process)
-        "steps": int(series["step"][-1]) if "step" in series else int(steps),
+        "steps": int(series["step"][-1]),  # from the run's start, resumed or not
         "wall_s": time.perf_counter() - wall,  # this process's (since a resume)
     }
     row |= summarise(series, spacing)
