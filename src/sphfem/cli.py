@@ -112,16 +112,21 @@ def run(
     with progress:
         task = progress.add_task("run", total=case.end_time, step=0, step_rate=0.0)
         start = {"step": None}
+        # a polite kill (a cluster's preemption, `kill`) stops the run at the end of its
+        # step, which closes the files and says so; raised from the handler itself, the
+        # exit could land inside any library call
+        terminated = []
+        signal.signal(signal.SIGTERM, lambda *_: terminated.append(True))
 
         def report(state):
+            if terminated:
+                sys.exit(128 + signal.SIGTERM)
             if start["step"] is None:
                 start["step"] = state.step
             if state.step % 20 == 0:
                 rate = (state.step - start["step"]) / max(time.perf_counter() - wall0, 1e-9)
                 progress.update(task, completed=state.t, step=state.step, step_rate=rate)
 
-        # a polite kill (a cluster's preemption, `kill`) closes the files and says so
-        signal.signal(signal.SIGTERM, lambda *_: sys.exit(128 + signal.SIGTERM))
         try:
             result = sim.run(out=out, force=force, resume=resume, progress=report)
         except (SimulationUnstable, DiskFull, MemoryError) as exc:
