@@ -291,25 +291,24 @@ def test_a_very_stiff_baffle_loads_the_walls_like_a_rigid_one(stiff_and_rigid):
         assert abs(amplitude) < 0.05 and abs(phase) < 10.0, c
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="a known defect: the contact's impulses on a very stiff baffle (E = 1e11 Pa) "
-    "strain its face elements locally (a few um over a 0.75 mm element), far beyond the "
-    "work the contact does; at dx = 5 mm the steel baffle can go unstable (docs/"
-    "soft_baffles.md)",
-)
 def test_the_contact_puts_no_more_energy_into_a_stiff_baffle_than_its_work():
     """The solid's energy (kinetic + strain) can only come from the work done on it by
-    the contact and by the loads (gravity, frame forces): over the first 0.05 s of the
-    E = 1e11 Pa steel baffle, by the contact, it must stay within that work (plus 1e-6
-    J/m). Measured: 7e-2 J/m of strain energy at 0.027 s against a few 1e-4 J/m of work."""
-    s = baffle_tank("start", end_time=0.05)
+    the contact and by the loads (gravity, frame forces): over the first 0.1 s of the
+    E = 1e11 Pa steel baffle, by the contact, it stays within that work (plus 1e-9 J/m
+    of round-off), while the contact does work on it. Wilson-theta turns a jump of a
+    stiff mode's velocity into (omega dt)^2 / 4 times its energy, and the solid used to
+    take an impulse owed as such a jump: it then held 7e-2 J/m of strain at 0.027 s
+    against a few 1e-4 J/m of work, and went unstable at 0.32 s on machine C. Now the
+    solid's load is continuous and the particles settle the difference (coupling.step);
+    measured: energy never above work over 0.5 s (1.6e-3 J/m at most against 1.5e-2 of
+    work)."""
+    s = baffle_tank("start", end_time=0.1)
     energy = s["baffle_kinetic"] + s["baffle_strain"]
     work = s["baffle_contact_work"] + s["baffle_load_work"]
     excess = (energy - work).max()
     print(f"largest energy over work {excess:.3e} J/m; work at the end {work[-1]:.3e}")
-    assert excess < 1e-6
+    assert s["baffle_contact_work"][-1] > 1e-4  # the water pushes on it
+    assert excess < 1e-9
 
 
 def sliding_contact(contact):

@@ -399,6 +399,7 @@ class Simulation:
                 acc=state.acc_prev,
                 kick=kick,
                 gap=self.case.coupling.gap * self.case.resolution.spacing,
+                ids=state.ids,
             )
             self.check_solid(body, state.step, state.t, x_before)
             body.went_through = particles_through(body, old_pos, state.pos, radius, near)

@@ -38,7 +38,7 @@ def solid_segments(body):
 
 def advance_coupled(
     body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, radius, no_slip=False,
-    near=None, acc=None, kick=None, gap=0.0,
+    near=None, acc=None, kick=None, gap=0.0, ids=None,
 ):  # fmt: skip
     """Advance `body` by dt in contact with particles (pos, vel corrected in place).
     Frictionless contact, or with `no_slip` an invader also leaves with the surface's
@@ -47,6 +47,8 @@ def advance_coupled(
     and `kick` (the leap-frog's v^{n+1/2} = v^{n-1/2} + kick a^n), the particles'
     velocity change also goes into acc as the force it is (see Simulation.couple).
     `gap`: the distance the contact holds particles off the solid's faces (0: on them).
+    `ids`: the particles' identities (FluidState.ids), which follow them through
+    renumbering; without them, indices are taken to stay the same from step to step.
     A particle is a point, but it stands for water half a spacing around it: held on
     the face, the face's layer of water sits half a spacing closer than the lattice
     the water starts on, the layer behind it is stretched into tension, and its
@@ -61,11 +63,14 @@ def advance_coupled(
         return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near, acc, kick, gap)
     wilson = body.integrator
     # A particle's impulse m du_p/dt is half of its contact force (2m/dt^2) du_p times
-    # dt. The solid takes that impulse as a hat-shaped load: rising over this step to
-    # half the force at t + dt, falling to zero over the next step. Wilson's
-    # acceleration at t must match the load at t, so the next step starts from that same
-    # load; when its length differs, the impulse it delivers differs from the one owed,
-    # and the difference is given to the solid as a velocity jump at the end.
+    # dt. The solid takes that impulse as a hat-shaped load: rising over its step to half
+    # the force at t + dt, falling to zero over the next step. The hat is continuous, as
+    # Wilson-theta needs: its acceleration at t is in balance with the load at t, and a
+    # jump in the state is what it cannot take. A velocity given to a mode with
+    # omega dt >> 1 becomes a displacement of about 0.1 v dt whatever omega, and the
+    # next step holds (omega dt)^2 / 4 times the jump's kinetic energy: the stiff
+    # baffles gathered joules from micro-joules of work when the solid took the
+    # difference below as a velocity jump (docs/soft_baffles.md).
     load_now = body.body_load(motion, kin_now, gravity)
     load_next = body.body_load(motion, kin_next, gravity)
     carried = body.contact_carried  # at t, falling to 0 at t + dt
@@ -95,7 +100,11 @@ def advance_coupled(
             mass[near], dt, radius, no_slip, gap,
         )  # fmt: skip
     part = near[part]
+    settled = settle_last_contact(body, dt, ids, vel, mass, acc, kick)
     apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
+    body.last_contact_ids = part if ids is None else ids[part]
+    body.last_contact_dv = du_particles / dt
+    body.last_contact_dt = np.array([dt])
     u0 = body.state.u
     body.state = wilson.finish(body.state, dt, du_structure)
     # the last check saw the final configuration, unless equilibrium iterations moved it
@@ -103,8 +112,6 @@ def advance_coupled(
         body.left_inside = particles_inside(body, pos, radius, near)
     else:
         body.left_inside = near[inside]
-    if body.contact_pending.any():
-        body.state = wilson.impulse(body.state, body.contact_pending - 0.5 * dt * carried)
     du = body.state.u - u0
     # work of loads linear over the step (trapezoid): the contact's from the carried load
     # at t to the new one at t + dt, half the 2m/dt^2 force (impulse F dt / 4 in this
@@ -116,9 +123,38 @@ def advance_coupled(
     body.contact_pending = 0.5 * new_load * dt
     # the impulse on the solid is minus the particles' (m du_p / dt each)
     body.impulse_window[:2] -= (mass[part] / dt) @ du_particles if len(part) else 0.0
+    body.impulse_window[:2] -= settled
     body.impulse_window[:2] += body.fluid_force * dt
     body.impulse_window[2] += dt
     return len(part)
+
+
+def settle_last_contact(body, dt, ids, vel, mass, acc, kick):
+    """The last step's invaders were each given m du/dt_last; the solid takes half of that
+    over the last step and, as the hat falls over this one, dt/dt_last of the other
+    half. Where the steps differ (a step shortened to land on an output time, a CFL
+    change), each of those particles is given back the difference, so that it has had
+    what the solid took: -du/dt_last (1 - dt/dt_last) / 2, along its own contact
+    correction. `ids`: the particles' identities now (None: the indices have not
+    changed since the last step). Returns the momentum (x, y) given to them."""
+    last_ids, last_dv = body.last_contact_ids, body.last_contact_dv
+    dt_last = float(body.last_contact_dt[0])
+    if len(last_ids) == 0 or dt == dt_last:
+        return np.zeros(2)
+    if ids is None:
+        where = last_ids
+    else:
+        index_of = np.full(int(ids.max()) + 1 if len(ids) else 0, -1, dtype=np.int64)
+        index_of[ids] = np.arange(len(ids))
+        found = last_ids < len(index_of)
+        where = np.full(len(last_ids), -1, dtype=np.int64)
+        where[found] = index_of[last_ids[found]]
+    kept = where >= 0  # a particle removed since (spilled) takes its momentum with it
+    where, dv = where[kept], -0.5 * (1.0 - dt / dt_last) * last_dv[kept]
+    vel[where] += dv
+    if acc is not None:
+        acc[where] += dv / kick
+    return mass[where] @ dv
 
 
 def reference_passes(

@@ -80,10 +80,15 @@ class SolidBody:
         self.impulse_window = np.zeros(3)
         # cumulative work on the solid: by the contact, by its loads (gravity, frame
         # forces, case loads); with its kinetic + strain energy the energy ledger closes
-        # the contact load at t and the impulse still owed for it (free dofs; see
-        # coupling.step)
+        # the contact impulse still owed at t for the last step's contact (free dofs;
+        # see coupling.step)
         self.contact_carried = np.zeros(self.structure.n_free)
         self.contact_pending = np.zeros(self.structure.n_free)
+        # the last coupled step's invaders (identities), their velocity corrections and
+        # the step's length: settled in the next step (coupling.step.settle_last_contact)
+        self.last_contact_ids = np.zeros(0, dtype=np.int64)
+        self.last_contact_dv = np.zeros((0, 2))
+        self.last_contact_dt = np.zeros(1)
         self.work = np.zeros(2)  # (contact work, load work) [J/m]
         self.energy0 = None  # kinetic + strain less work, at the first row
         # the segments water can touch: all, less those lying on the tank's walls
@@ -198,7 +203,15 @@ class SolidBody:
         return cols
 
     ARRAYS = ("u", "v", "a", "modes")
-    LEDGERS = ("contact_carried", "contact_pending", "impulse_window", "work")
+    LEDGERS = (
+        "contact_carried",
+        "contact_pending",
+        "last_contact_ids",
+        "last_contact_dv",
+        "last_contact_dt",
+        "impulse_window",
+        "work",
+    )
 
     def energy(self) -> float:
         """Kinetic + strain energy [J/m]."""
@@ -216,7 +229,8 @@ class SolidBody:
     def restore(self, arrays, t):
         self.state = SolidState(t, *(arrays[f"{self.name}/{k}"] for k in self.ARRAYS))
         for k in self.LEDGERS:
-            setattr(self, k, np.array(arrays[f"{self.name}/{k}"]))
+            if f"{self.name}/{k}" in arrays:  # absent from older checkpoints
+                setattr(self, k, np.array(arrays[f"{self.name}/{k}"]))
         self.energy0 = float(arrays[f"{self.name}/energy0"][0])
         if f"{self.name}/invaders" in arrays:  # absent from older checkpoints
             self.invaders = int(arrays[f"{self.name}/invaders"][0])

@@ -1,6 +1,6 @@
 """Time integration (Wilson-theta, docs/method.md section 3) and the static Newton solver."""
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
@@ -39,13 +39,6 @@ class WilsonTheta:
         self.s = structure
         self.theta, self.iterations, self.tol = float(theta), int(iterations), float(tol)
         self.mass = structure.mass_matrix()
-        self._mass_factor = None
-
-    def impulse(self, st: SolidState, impulse) -> SolidState:
-        """The state after a nodal impulse (free dofs): v += M^-1 J, u and a unchanged."""
-        if self._mass_factor is None:
-            self._mass_factor = BandedCholesky(self.s.mass_band)  # factors a copy
-        return replace(st, v=st.v + self._mass_factor.solve(impulse))
 
     def initial_state(self, load0, u0=None, v0=None) -> SolidState:
         s = self.s
