@@ -186,29 +186,86 @@ def test_contact_conserves_momentum_in_a_closed_unforced_tank():
     assert max(drift) < 1e-12 * np.linalg.norm(p0)
 
 
-def test_the_energy_ledger_of_an_unforced_impact_only_loses_energy():
-    """The thrown plate of the momentum test hitting the water, ledger in the series:
-    nothing forces the tank, so the total energy (water kinetic + compressive, plate
-    kinetic + strain) can only be dissipated (artificial viscosity, the inelastic contact,
-    Wilson-theta's damping): `dissipated` rises from 0 and never falls by more than
-    round-off; the plate's own `plate_dissipated` (work of contact and loads on it less
-    its energy change) is >= 0 too; energy is neither created nor lost by the bookkeeping:
-    water + plate + dissipated equals the plate's initial kinetic energy."""
-    sim = thrown_plate(0.001)
-    body = sim.solids[0]
-    e0 = body.energy()  # 0.5 * 0.08 * 0.01 * 1000 * (0.3^2 + 1) = 0.436 J/m
-    s = sim.run().series
-    total = s["kinetic"] + s["compressive"] + s["plate_kinetic"] + s["plate_strain"]
+def impact_with_contact_work(monkeypatch, over_push=1.0):
+    """The thrown plate of the momentum test hitting the water, with the contact's work
+    counted on each side on its own: on the particles, the change of their half-step
+    kinetic energy over each coupled step (the contact is all that changes their
+    velocities there); on the plate, its ledger's contact work (the hat loads times the
+    displacements), plus the work the impulse it is still owed will do (owed impulse .
+    velocity). `over_push` > 1 breaks the contact on purpose: each invader leaves with
+    that multiple of its correction's velocity. Returns (the series, rows of (t, work
+    on the particles, work on the plate))."""
+    import sphfem.simulation as simulation
+    from sphfem.coupling import step
+
+    if over_push != 1.0:
+        correct = step.apply_corrections
+
+        def pushing(pos, vel, acc, part, du, dt, kick):
+            correct(pos, vel, acc, part, du, dt, kick)
+            vel[part] += (over_push - 1.0) * du / dt
+
+        monkeypatch.setattr(step, "apply_corrections", pushing)
+    couple = simulation.advance_coupled
+    on_particles, rows = [0.0], []
+
+    def counted(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw):
+        before = 0.5 * mass @ np.einsum("ij,ij->i", vel, vel)
+        n = couple(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw)
+        on_particles[0] += 0.5 * mass @ np.einsum("ij,ij->i", vel, vel) - before
+        on_plate = body.work[0] + float(body.contact_pending @ body.state.v)
+        rows.append((kin_next.t, on_particles[0], on_plate))
+        return n
+
+    monkeypatch.setattr(simulation, "advance_coupled", counted)
+    return thrown_plate(0.001).run().series, np.array(rows)
+
+
+def test_the_energy_ledger_of_an_unforced_impact_only_loses_energy(monkeypatch):
+    """Nothing forces the tank, so the total energy (water kinetic + compressive, plate
+    kinetic + strain) can only be dissipated (artificial viscosity, the inelastic
+    contact, Wilson-theta's damping): `dissipated` rises from 0 and never falls by more
+    than round-off. Each part of that loss is checked against the contact's work counted
+    on each side independently (`impact_with_contact_work`):
+    - the contact creates no energy: its work on the particles and on the plate sum to
+      <= 0 at every step, and to a loss at the end (it is inelastic);
+    - the water gains no more than the contact's work on its particles;
+    - the plate loses no less than the work it did (`plate_dissipated` >= 0).
+    Measured: the contact gives the particles 0.262 and takes 0.390 J/m from the plate
+    (a loss of 0.127), the water keeps 0.184 of its 0.262, the plate loses 0.011 to
+    Wilson-theta; a contact pushing the particles off at 1.5 times its correction is
+    caught (the next test)."""
+    s, work = impact_with_contact_work(monkeypatch)
+    e0 = 0.5 * 0.08 * 0.01 * 1000 * (0.3**2 + 1)  # the plate's kinetic energy, 0.436 J/m
+    water = s["kinetic"] + s["compressive"]
+    plate = s["plate_kinetic"] + s["plate_strain"]
+    on_particles, on_plate = work[:, 1], work[:, 2]
+    contact = on_particles + on_plate
+    gain = water - water[0]
     print(
-        f"E0 {e0:.4f} J/m; at the end: water {s['kinetic'][-1] + s['compressive'][-1]:.4f}, "
-        f"plate {s['plate_kinetic'][-1] + s['plate_strain'][-1]:.4f}, dissipated "
-        f"{s['dissipated'][-1]:.4f} (plate {s['plate_dissipated'][-1]:.4f})"
+        f"contact: {on_particles[-1]:.4f} J/m on the particles, {on_plate[-1]:.4f} on the "
+        f"plate, net {contact[-1]:.4f} (largest {contact.max():.2e}); water gains "
+        f"{gain[-1]:.4f}; plate {plate[-1]:.4f}, dissipated {s['dissipated'][-1]:.4f} "
+        f"(plate {s['plate_dissipated'][-1]:.4f})"
     )
-    assert abs(e0 - 0.436) < 1e-9
+    np.testing.assert_allclose(plate[0], e0, rtol=1e-9)
     assert np.all(np.diff(s["dissipated"]) > -1e-9 * e0)
     assert s["dissipated"][-1] > 0.1 * e0  # the impact is inelastic
+    assert np.all(contact < 1e-9 * e0) and contact[-1] < -0.1 * e0
+    assert on_particles[-1] > 0.2 * e0  # the impact moved the water
+    gain_bound = np.interp(s["t"], work[:, 0], on_particles, left=0.0)
+    assert np.all(gain <= gain_bound + 1e-9 * e0)
     assert np.all(s["plate_dissipated"] > -1e-9 * e0)
-    np.testing.assert_allclose(total + s["dissipated"], e0, rtol=1e-9)
+
+
+def test_the_contact_ledger_catches_a_contact_that_creates_energy(monkeypatch):
+    """The check above is able to fail: a contact that sends each invader off at 1.5
+    times its correction's velocity gives the particles more than the plate loses.
+    Measured: +0.100 J/m net."""
+    _, work = impact_with_contact_work(monkeypatch, over_push=1.5)
+    net = work[-1, 1] + work[-1, 2]
+    print(f"net contact work with the broken contact {net:.4f} J/m")
+    assert net > 0.05
 
 
 def baffle_tank(clamp, young=1.0e11, nudge=0.0, method="contact", end_time=1.0):

@@ -83,6 +83,8 @@ def advance_coupled(
     # set of invaders stops changing. Each solve constrains the solid's motion relative
     # to the configuration its invaders were found in.
     known = wilson.known_increment(body.state, dt)
+    # before the passes: a no-slip row matches the velocity the particle then has
+    settled = settle_last_contact(body, dt, ids, vel, mass, acc, kick)
     faces = body.faces
     du_tau_free = factor.solve(rhs)
     # only particles near the solid can touch it: the searches below run on those
@@ -100,7 +102,6 @@ def advance_coupled(
             mass[near], dt, radius, no_slip, gap,
         )  # fmt: skip
     part = near[part]
-    settled = settle_last_contact(body, dt, ids, vel, mass, acc, kick)
     apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
     body.last_contact_ids = part if ids is None else ids[part]
     body.last_contact_dv = du_particles / dt
