@@ -156,3 +156,20 @@ def test_self_weight_buckling_warning():
         settings=[*soft, "solids.0.material.density=7850", 'solids.0.clamp="end"'],
     )
     assert hanging.warnings() == []
+
+
+def test_a_sound_speed_below_ten_free_falls_is_warned_and_below_1_mm_s_refused():
+    """Weakly compressible SPH stands for a liquid while (v / c0)^2 stays under 1 %, v
+    the fastest free fall sqrt(2 g H): the headline tank's 0.1 m of water falls at 1.40
+    m/s, so c0 = 15 m/s passes and 10 m/s is warned (2 % compression, named). A sound
+    speed under 1 mm/s is refused before any work (it underflowed Tait's B at 1e-300)."""
+    example = EXAMPLES / "headline_tank.toml"
+    fall = (2 * 9.81 * 0.1) ** 0.5
+    assert load_case(example).warnings() == []
+    (warning,) = load_case(example, settings=["fluid.sound_speed=10"]).warnings()
+    assert "fluid.sound_speed = 10 m/s" in warning and f"{10 * fall:.3g} m/s" in warning
+    assert f"{100 * fall**2 / 100:.3g} %" in warning
+    with pytest.raises(
+        CaseError, match=r"fluid.sound_speed: Input should be greater than or equal to 0.001"
+    ):
+        load_case(example, settings=["fluid.sound_speed=1e-300"])

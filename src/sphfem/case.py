@@ -74,8 +74,10 @@ class Fluid(Strict):
     """The water: weakly compressible, Tait's equation of state."""
 
     density: Positive = Field(1000.0, description="reference density rho0 [kg/m^3]")
-    sound_speed: Positive | None = Field(
-        None, description="c0 [m/s]; default 10 sqrt(2 g H_water) (10x the fastest free fall)"
+    sound_speed: Annotated[float, Field(ge=1e-3)] | None = Field(
+        None,
+        description="c0 [m/s], at least 1 mm/s; default 10 sqrt(2 g H_water) (10x the "
+        "fastest free fall); `sphfem check` warns below that",
     )
     blocks: list[Block] = Field(
         default_factory=list, description="rectangles of water (their union is filled)"
@@ -427,7 +429,7 @@ class Case(Strict):
     def warnings(self) -> list[str]:
         """What in a valid case is likely not what its author meant (printed by
         `sphfem check` and at the start of `sphfem run`)."""
-        return self_weight_warnings(self)
+        return sound_speed_warnings(self) + self_weight_warnings(self)
 
     @property
     def shifting_coefficient(self) -> float:
@@ -466,6 +468,21 @@ def _motion_problems(case) -> list[str]:
     if case.motion.roll is not None and isinstance(case.motion.roll.signal, Record):
         problems += _record_problems(case.motion.roll.signal, "motion.roll.signal", case.end_time)
     return problems
+
+
+def sound_speed_warnings(case) -> list[str]:
+    """A sound speed below 10 times the fastest free fall, sqrt(2 g H), lets the water
+    compress by more than about 1 % ((v / c0)^2) where it falls from its full height:
+    weakly compressible SPH then no longer stands for a liquid (docs/method.md)."""
+    fall = math.sqrt(2.0 * case.gravity * case.water_height)
+    c0 = case.sound_speed
+    if fall == 0.0 or c0 >= 10.0 * fall:
+        return []
+    return [
+        f"fluid.sound_speed = {c0:g} m/s is below 10 sqrt(2 g H) = {10.0 * fall:.3g} m/s "
+        f"(H = {case.water_height:g} m of water): the water may compress by "
+        f"{100.0 * min(1.0, (fall / c0) ** 2):.3g} % where it falls that far"
+    ]
 
 
 # Greenhill (1881): a cantilever column of weight q per length buckles under it when
