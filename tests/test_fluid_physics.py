@@ -174,6 +174,76 @@ def test_forced_sway_below_resonance_matches_linear_theory(shifting):
         assert abs(coef[1]) < 0.1 * abs(theory)  # no phase lag below resonance
 
 
+def linear_roll_response(x, theta0, omega, length, depth, g=G, modes=4000):
+    """Steady free-surface elevation amplitude at x (tank frame) for a roll theta =
+    theta0 sin(w t) about the bottom's centre, w < w1.
+
+    Linear potential theory: the absolute velocity is irrotational, Phi = theta' Psi +
+    sum beta_n cos(k_n x) cosh(k_n y) / cosh(k_n h), Psi the Stokes-Joukowski potential
+    of the rectangle (d Psi/dn = (z x r).n on its four sides: Psi = -(x - L/2) y + F, F
+    harmonic with F_x = 0 at the side walls, F_y = 2 (x - L/2) at y = 0 and h). The
+    surface's conditions in the tank frame, gravity's potential g (y + theta (x - L/2)),
+    give per mode eta_n'' + w_n^2 eta_n = -w_n^2 (theta e_n + theta'' Psi_n / g), e_n =
+    -4L / (n pi)^2 the cosine series of x - L/2 (odd n) and Psi_n = e_n (2 tanh(k_n h /
+    2) / k_n - h) that of Psi at y = h. Quasi-static, eta = -theta (x - L/2): the
+    surface stays level. Returns the coefficient of sin(w t)."""
+    n = np.arange(1, 2 * modes, 2)
+    k = n * np.pi / length
+    wn2 = g * k * np.tanh(k * depth)
+    e_n = -4 * length / (n * np.pi) ** 2
+    psi_n = e_n * (2 / k * np.tanh(k * depth / 2) - depth)
+    eta_n = -wn2 * theta0 * (e_n - omega**2 * psi_n / g) / (wn2 - omega**2)
+    return np.sum(eta_n * np.cos(k * x))
+
+
+def test_linear_roll_response_is_level_when_slow():
+    """The roll's theory (above) in its quasi-static limit: the surface level in the
+    inertial frame, -theta (x - L/2) in the tank's, to the series' truncation."""
+    theta = np.radians(2.0)
+    for x in (0.0, 0.05, TANK_L):
+        slow = linear_roll_response(x, theta, 1e-6, TANK_L, WATER_H)
+        assert slow == pytest.approx(-theta * (x - TANK_L / 2), abs=1e-3 * theta * TANK_L)
+
+
+def test_rolling_below_resonance_matches_linear_theory():
+    """Roll 2 degrees at f = 0.7 Hz (0.49 f1) about the bottom's centre, ramped over two
+    periods, with the gravity, Euler, centrifugal and Coriolis terms of the tank frame at
+    work all the time (the slow-roll test below checks the hold only). The response at
+    both walls, fitted at the forcing frequency over the last three periods, must match
+    linear theory within 10 % in amplitude and be in phase with it (the sway test's
+    bounds). Theory: 6.842 mm at the walls, of which 0.22 mm is the rotation's own
+    potential (6.626 mm without it). Measured with shifting, dx = 5 mm, c0 = 10 m/s:
+    -4.0 % (left), +2.7 % (right), their mean -0.6 %; without shifting -6.4 % and -6.0 %."""
+    f, degrees = 0.7, 2.0
+    period = 1 / f
+    end = 5.5 * period
+    signal = {"type": "harmonic", "amplitude": degrees, "frequency": f, "ramp": 2 * period}
+    case = tank_case(
+        end_time=end,
+        fluid={"sound_speed": 10.0},
+        motion={"roll": {"pivot": [TANK_L / 2, 0.0], "unit": "deg", "signal": signal}},
+        probes={"surface": {"left": 0.0, "right": TANK_L}},
+        scheme={"shifting": "delta_plus"},
+    )
+    s = Simulation(case).run().series
+    w = 2 * np.pi * f
+    late = s["t"] >= end - 3 * period
+    t = s["t"][late]
+    basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
+    errors = []
+    for probe, x in (("left", 0.0), ("right", TANK_L)):
+        coef = np.linalg.lstsq(basis, s[f"eta_{probe}"][late] - WATER_H, rcond=None)[0]
+        theory = linear_roll_response(x, np.radians(degrees), w, TANK_L, WATER_H)
+        errors.append(coef[0] / theory - 1)
+        print(
+            f"{probe}: sin {coef[0] * 1e3:.3f} mm, cos {coef[1] * 1e3:.3f} mm, "
+            f"theory {theory * 1e3:.3f} mm, error {100 * errors[-1]:+.1f} %"
+        )
+        assert abs(errors[-1]) < 0.10
+        assert abs(coef[1]) < 0.1 * abs(theory)  # no phase lag below resonance
+    print(f"mean of the walls {100 * np.mean(errors):+.1f} %")
+
+
 def test_slow_roll_reaches_the_tilted_hydrostatic_surface(tmp_path):
     """Roll the tank to 10 degrees about its bottom centre from a record file.
 
