@@ -43,11 +43,26 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(metho
       line through its potential energy over its weight) moves by less than 5 mm/s; the
       acoustic ringing moves it by +-3.5 mm about that line.
     No particle ends a step inside the plate (the run would stop). Measured against the
-    dry plate: contact -0.5 %, force 99.8 %, energy at most +0.12 J/m over the start,
-    drift -1.5 mm/s; wall particles -0.2 %, 100.2 %, +0.00 J/m, -0.65 mm/s. Before the
+    dry plate: contact -0.73 %, force 99.25 %, energy at most +0.14 J/m over the start,
+    drift -1.7 mm/s; wall particles +0.06 %, 100.17 %, +0.00 J/m, -0.66 mm/s. Wall
+    particles that hand the plate 98 % of the force give -1.79 % and 98.20 % (the next
+    test). Before the
     contact force went into the predictor's acceleration the contact column sank 17.9
     mm/s (its face layer's density drifting low); a density correction tried for that
     instead made the water gain 670 J/m in 1.4 s on a rigid plate."""
+    s, deflection, force, gained, rate = hydrostatic_plate(method)
+    assert abs(deflection - 1) < 0.01
+    assert abs(force - 1) < 0.01
+    assert gained < 1.0
+    assert abs(rate) < 5e-3
+    if method == "contact":
+        assert s["plate_invaders"].max() > 0  # the contact did the work
+
+
+def hydrostatic_plate(method):
+    """The run of the test above. Returns (series, mid-span deflection over the dry
+    plate's, the water's force on the plate over its weight, the water's largest energy
+    gain [J/m], the column's drift [m/s])."""
     case = load_case(
         EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}, "end_time": 2.0}
     )
@@ -67,12 +82,24 @@ def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(metho
         f"contact {force:.0f} N/m ({100 * force / weight:.2f} % of the weight), "
         f"water energy at most {gained:+.2f} J/m over the start, drift {1e3 * rate:+.2f} mm/s"
     )
-    assert abs(w / dry - 1) < 0.01
-    assert abs(force / weight - 1) < 0.01
-    assert gained < 1.0
-    assert abs(rate) < 5e-3
-    if method == "contact":
-        assert s["plate_invaders"].max() > 0  # the contact did the work
+    return s, w / dry, force / weight, gained, rate
+
+
+def test_the_hydrostatic_check_catches_a_coupling_that_carries_98_percent(monkeypatch):
+    """The 1 % bounds above can fail: wall particles that hand the plate 98 % of the
+    water's force (the particles still feel all of it) leave the plate 2 % short of
+    the dry one and the force 2 % short of the weight (measured: -1.79 %, 98.20 %)."""
+    import sphfem.simulation as simulation
+
+    forces = simulation.water_wall_forces
+
+    def short(*args):
+        near, da, dr, wforce = forces(*args)
+        return near, da, dr, 0.98 * wforce
+
+    monkeypatch.setattr(simulation, "water_wall_forces", short)
+    _, deflection, force, _, _ = hydrostatic_plate("wall_particles")
+    assert abs(deflection - 1) > 0.01 and abs(force - 1) > 0.01
 
 
 def side_of_baffle(sim, pos):
