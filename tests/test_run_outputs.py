@@ -197,3 +197,24 @@ def test_a_run_killed_outright_reads_as_killed_and_resumes_bit_for_bit(case_file
     resumed = read_series(out)
     for k in whole:
         assert np.array_equal(resumed[k], whole[k]), k
+
+
+def test_every_status_names_the_code_that_wrote_it(tmp_path):
+    """status.json says which sphfem made the run: its version, and in a git checkout
+    the commit (with "+changes" when the source differs from it), the same string
+    `code_version` gives; a run's numbers can then be traced to their code."""
+    import subprocess
+    from pathlib import Path
+
+    import sphfem
+    from sphfem.output.rundir import code_version, read_status, write_status
+
+    write_status(tmp_path, state="finished", t=1.0)
+    code = read_status(tmp_path)["code"]
+    assert code == code_version() and code.startswith(sphfem.__version__)
+    src = Path(sphfem.__file__).resolve().parent
+    head = subprocess.run(
+        ["git", "-C", str(src), "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True
+    )
+    if head.returncode == 0:  # a checkout (not an installed wheel): its commit is named
+        assert f"({head.stdout.strip()}" in code

@@ -1,9 +1,11 @@
 """The run folder: what is in it, and refusing to overwrite a finished run."""
 
+import functools
 import json
 import os
 import shutil
 import socket
+import subprocess
 from pathlib import Path
 
 import tomli_w
@@ -43,9 +45,35 @@ def _alive(pid) -> bool:
     return True
 
 
+@functools.cache
+def code_version() -> str:
+    """sphfem's version, and where its source is a git checkout the commit it is at
+    (with "+changes" when the checkout differs from it): what made a run's numbers."""
+    from sphfem import __version__
+
+    here = Path(__file__).resolve().parent
+    try:
+        git = ["git", "-C", str(here)]
+        commit = subprocess.run(
+            [*git, "rev-parse", "--short=12", "HEAD"], capture_output=True, text=True, timeout=5
+        )
+        if commit.returncode != 0:
+            return __version__
+        dirty = subprocess.run(
+            [*git, "status", "--porcelain", "--untracked-files=no", "--", str(here.parent)],
+            capture_output=True, text=True, timeout=5,
+        )  # fmt: skip
+        changes = "+changes" if dirty.stdout.strip() else ""
+        return f"{__version__} ({commit.stdout.strip()}{changes})"
+    except (OSError, subprocess.SubprocessError):
+        return __version__
+
+
 def write_status(folder: Path, **status):
     """Write status.json whole or not at all (a sweep's progress table reads it); a
-    running run's status names its process (see `read_status`)."""
+    running run's status names its process (see `read_status`); every status names the
+    code that wrote it (`code_version`)."""
+    status = {**status, "code": code_version()}
     if status.get("state") == "running":
         status = {**status, "pid": os.getpid(), "host": socket.gethostname()}
     write_whole(Path(folder) / STATUS, json.dumps(status, indent=2) + "\n")
