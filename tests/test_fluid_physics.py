@@ -144,9 +144,11 @@ def test_forced_sway_below_resonance_matches_linear_theory(shifting):
     three periods, must match linear theory within 10 % in amplitude and be in
     phase with it. Theory: 3.74 mm. Measured at dx = 5 mm, c0 = 10 m/s: -9.3 %
     (left), -8.9 % (right); runs with every particle nudged by +-1e-9 m give -8.6 to
-    -9.8 %. (An earlier version measured -7.1 %, -7.0 %.) The deficit grows with the
-    artificial viscosity (alpha c0 h): -2.8 % with alpha = 0.02, -9.3 % with c0 = 20 m/s
-    (measured then). With particle shifting: -2.8 % (left), -4.9 % (right).
+    -9.8 %. (An earlier version measured -7.1 %, -7.0 %.) Against the artificial
+    viscosity, without shifting: -5.5 % and -6.1 % at alpha = 0.05, but -8.1 % and -3.2 %
+    at 0.02 (2026-12-17): alpha explains part of the deficit, and below 0.05 another
+    error, which tells the walls apart, dominates (not yet found). With particle
+    shifting: -2.8 % (left), -4.9 % (right).
     """
     f, A = 0.7, 0.01
     period = 1 / f
