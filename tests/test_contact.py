@@ -290,7 +290,7 @@ def test_the_compiled_contact_passes_equal_the_reference_path(gap):
             )  # fmt: skip
         finally:
             step.COMPILED_PASSES = True
-        results.append((k, pos, vel, b.state.u, b.contact_pending))
+        results.append((k, pos, vel, b.state.u, b.contact_owed()))
     (k1, *a), (k2, *b) = results
     assert k1 == k2 > 0
     for x, y in zip(a, b, strict=True):

@@ -160,7 +160,7 @@ def total_momentum(sim, state):
     for body in sim.solids:
         s = body.structure
         p = p + s.asm.expand(s.mass_matrix() @ body.state.v).reshape(-1, 2).sum(axis=0)
-        p = p + s.asm.expand(body.contact_pending).reshape(-1, 2).sum(axis=0)
+        p = p + s.asm.expand(body.contact_owed()).reshape(-1, 2).sum(axis=0)
     return p
 
 
@@ -240,7 +240,7 @@ def impact_with_contact_work(monkeypatch, over_push=1.0):
         before = 0.5 * mass @ np.einsum("ij,ij->i", vel, vel)
         n = couple(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw)
         on_particles[0] += 0.5 * mass @ np.einsum("ij,ij->i", vel, vel) - before
-        on_plate = body.work[0] + float(body.contact_pending @ body.state.v)
+        on_plate = body.work[0] + float(body.contact_owed() @ body.state.v)
         rows.append((kin_next.t, on_particles[0], on_plate))
         return n
 

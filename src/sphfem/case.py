@@ -445,10 +445,16 @@ class Case(Strict):
         return max((b.y[1] for b in self.fluid.blocks), default=0.0)
 
     @property
+    def free_fall_speed(self) -> float:
+        """sqrt(2 g H_water): the fastest the water moves falling its own height (g at
+        least 1e-12 m/s^2, so that a case without gravity keeps a sound speed)."""
+        return math.sqrt(2.0 * max(self.gravity, 1e-12) * self.water_height)
+
+    @property
     def sound_speed(self) -> float:
         if self.fluid.sound_speed is not None:
             return self.fluid.sound_speed
-        return 10.0 * math.sqrt(2.0 * max(self.gravity, 1e-12) * self.water_height)
+        return 10.0 * self.free_fall_speed
 
     def resolved(self) -> dict:
         """The case with every default filled in, as plain data (TOML-writable)."""
@@ -474,8 +480,7 @@ def sound_speed_warnings(case) -> list[str]:
     """A sound speed below 10 times the fastest free fall, sqrt(2 g H), lets the water
     compress by more than about 1 % ((v / c0)^2) where it falls from its full height:
     weakly compressible SPH then no longer stands for a liquid (docs/method.md)."""
-    fall = math.sqrt(2.0 * case.gravity * case.water_height)
-    c0 = case.sound_speed
+    fall, c0 = case.free_fall_speed, case.sound_speed
     if fall == 0.0 or c0 >= 10.0 * fall:
         return []
     return [

@@ -121,7 +121,6 @@ def advance_coupled(
     body.work[0] += 0.5 * float((carried + new_load) @ du) + float(fluid @ du)
     body.work[1] += 0.5 * float((load_now + load_next) @ du)
     body.contact_carried = new_load
-    body.contact_pending = 0.5 * new_load * dt
     # the impulse on the solid is minus the particles' (m du_p / dt each)
     body.impulse_window[:2] -= (mass[part] / dt) @ du_particles if len(part) else 0.0
     body.impulse_window[:2] -= settled

@@ -78,17 +78,16 @@ class SolidBody:
         # last series row: the per-step contact force is impulsive (a few invaders, on and
         # off), its mean over a row's interval is what the structure feels
         self.impulse_window = np.zeros(3)
-        # cumulative work on the solid: by the contact, by its loads (gravity, frame
-        # forces, case loads); with its kinetic + strain energy the energy ledger closes
-        # the contact impulse still owed at t for the last step's contact (free dofs;
-        # see coupling.step)
+        # the contact load at t, which falls to 0 over the next step (free dofs; see
+        # coupling.step)
         self.contact_carried = np.zeros(self.structure.n_free)
-        self.contact_pending = np.zeros(self.structure.n_free)
         # the last coupled step's invaders (identities), their velocity corrections and
         # the step's length: settled in the next step (coupling.step.settle_last_contact)
         self.last_contact_ids = np.zeros(0, dtype=np.int64)
         self.last_contact_dv = np.zeros((0, 2))
         self.last_contact_dt = np.zeros(1)
+        # cumulative work on the solid: by the contact, by its loads (gravity, frame
+        # forces, case loads); with its kinetic + strain energy the energy ledger closes
         self.work = np.zeros(2)  # (contact work, load work) [J/m]
         self.energy0 = None  # kinetic + strain less work, at the first row
         # the segments water can touch: all, less those lying on the tank's walls
@@ -205,13 +204,17 @@ class SolidBody:
     ARRAYS = ("u", "v", "a", "modes")
     LEDGERS = (
         "contact_carried",
-        "contact_pending",
         "last_contact_ids",
         "last_contact_dv",
         "last_contact_dt",
         "impulse_window",
         "work",
     )
+
+    def contact_owed(self) -> np.ndarray:
+        """The contact impulse the solid is still owed for the last step's contact (free
+        dofs): the falling half of its hat load, as if the next step were as long."""
+        return 0.5 * self.contact_carried * float(self.last_contact_dt[0])
 
     def energy(self) -> float:
         """Kinetic + strain energy [J/m]."""
