@@ -1,9 +1,11 @@
 """Wall particles on a solid's faces (coupling method wall_particles)."""
 
 import numpy as np
+import pytest
 
 from sphfem.coupling.wall_particles import WallParticles, wall_pressure, wall_rates
 from sphfem.fluid.eos import density_from_pressure, tait_pressure
+from sphfem.fluid.kernel import CUBIC_SPLINE, WENDLAND_C2, kernel_values
 from sphfem.solid.mesh import plate_mesh
 
 RHO0, C0, G = 1000.0, 20.0, 9.81
@@ -36,7 +38,7 @@ def wet_baffle():
     kin = walls.kinematics(mesh.nodes, zero, zero)
     wpos, anchor, normal, _, wacc = kin
     pos, rho, pres, mass = resting_water(0.0, 0.1 - 0.0015 - DX / 2, 0.06)
-    wp = wall_pressure(wpos, anchor, normal, wacc, pos, rho, pres, 0.0, -G, H)
+    wp = wall_pressure(wpos, anchor, normal, wacc, pos, rho, pres, 0.0, -G, H, CUBIC_SPLINE)
     return walls, kin, (pos, rho, pres, mass), wp
 
 
@@ -64,7 +66,7 @@ def test_the_dry_side_feels_nothing_and_the_forces_balance():
     vel, sound = np.zeros_like(pos), C0 * (rho / RHO0) ** 3
     wall_rates(
         pos, vel, rho, pres, sound, mass, wpos, wvel, wr, wp, RHO0 * walls.volume,
-        anchor, normal, C0, H, 0.2, 1.0, 0.001, acc, drho, force,
+        anchor, normal, C0, H, 0.2, 1.0, 0.001, CUBIC_SPLINE, acc, drho, force,
     )  # fmt: skip
     dry = normal[:, 0] > 0.5
     assert np.all(wp[dry] == 0.0) and np.all(force[dry] == 0.0)
@@ -73,11 +75,12 @@ def test_the_dry_side_feels_nothing_and_the_forces_balance():
     np.testing.assert_allclose(total, -force.sum(axis=0), atol=1e-12 * np.abs(force).sum())
 
 
-def test_the_cell_search_finds_the_same_sums_as_all_pairs():
+@pytest.mark.parametrize("kernel", [CUBIC_SPLINE, WENDLAND_C2])
+def test_the_cell_search_finds_the_same_sums_as_all_pairs(kernel):
     """wall_pressure and wall_rates look for each particle's partners in the 3 x 3 cells
     of side 2h around it: on water jittered around both faces of the baffle, moving, the
     pressures, rates and wall forces equal those of a direct sum over all pairs (NumPy,
-    the same formulas) to 1e-12."""
+    the same formulas) to 1e-12, with the kernel the case chose."""
     from sphfem.coupling.wall_particles import pair_coefficient
 
     rng = np.random.default_rng(7)
@@ -91,20 +94,20 @@ def test_the_cell_search_finds_the_same_sums_as_all_pairs():
     pres = RHO0 * G * (0.07 - pos[:, 1]) + rng.normal(0.0, 50.0, len(pos))
     rho = density_from_pressure(pres, RHO0, C0)
     vel, mass, sound = rng.normal(0.0, 0.2, pos.shape), rho * DX * DX, C0 * (rho / RHO0) ** 3
-    wp = wall_pressure(wpos, anchor, normal, wacc, pos, rho, pres, 0.0, -G, H)
+    wp = wall_pressure(wpos, anchor, normal, wacc, pos, rho, pres, 0.0, -G, H, kernel)
     wr = density_from_pressure(wp, RHO0, C0)
     acc, drho, force = np.zeros((len(pos), 2)), np.zeros(len(pos)), np.zeros((len(wpos), 2))
     wmass = RHO0 * walls.volume
     wall_rates(
         pos, vel, rho, pres, sound, mass, wpos, wvel, wr, wp, wmass,
-        anchor, normal, C0, H, 0.2, 1.0, 0.001, acc, drho, force,
+        anchor, normal, C0, H, 0.2, 1.0, 0.001, kernel, acc, drho, force,
     )  # fmt: skip
     # the direct sums
     d = wpos[:, None, :] - pos[None, :, :]  # (wall, water, 2)
     r = np.linalg.norm(d, axis=2)
     front = np.einsum("bfk,bk->bf", pos[None, :, :] - anchor[:, None, :], normal) >= 0.0
     pairs = (r < 2 * H) & front
-    w = np.where(pairs, np.array([[kernel(q) for q in row] for row in r]), 0.0)
+    w = np.where(pairs, kernel_values(r, H, kernel), 0.0)
     sw = w.sum(axis=1)
     srx, sry = (w * d[:, :, 0]) @ rho, (w * d[:, :, 1]) @ rho
     num = w @ pres + (0.0 - wacc[:, 0]) * srx + (-G - wacc[:, 1]) * sry
@@ -115,7 +118,7 @@ def test_the_cell_search_finds_the_same_sums_as_all_pairs():
         dx, dy = -d[b, f]
         coef, cont = pair_coefficient(
             dx, dy, vel[f, 0] - wvel[b, 0], vel[f, 1] - wvel[b, 1], rho[f], pres[f], sound[f],
-            wr[b], wp[b], C0, wmass[b], H, 0.2, 1.0, 0.001,
+            wr[b], wp[b], C0, wmass[b], H, 0.2, 1.0, 0.001, kernel,
         )  # fmt: skip
         e_acc[f] += coef * np.array([dx, dy])
         e_drho[f] += cont
@@ -123,9 +126,3 @@ def test_the_cell_search_finds_the_same_sums_as_all_pairs():
     assert pairs.sum() > 500 and np.abs(force).max() > 0.0
     for got, want in ((acc, e_acc), (drho, e_drho), (force, e_force)):
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
-
-
-def kernel(r):
-    from sphfem.fluid.kernel import kernel_w
-
-    return kernel_w(r, H)

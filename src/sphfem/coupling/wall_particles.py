@@ -32,9 +32,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from sphfem.fluid.eos import density_from_pressure, tait_pressure
-from sphfem.fluid.kernel import kernel_dwdr, kernel_w
+from sphfem.fluid.eos import density_from_pressure, sound_speed, tait_pressure
+from sphfem.fluid.kernel import dwdr_of, w_of
 from sphfem.fluid.neighbours import sort_into_cells, stencil
+from sphfem.fluid.pair_terms import artificial_viscosity, continuity, momentum
 from sphfem.geometry import points_near
 
 
@@ -101,21 +102,21 @@ def wall_kinematics(x, v, a, faces, seg, eta, depth):
 def water_wall_forces(walls, x, v, a, pos, vel, rho, mass, body_force, p):
     """The water-wall terms for nodal positions, velocities, accelerations x, v, a of the
     solid, the water (pos, vel, rho, mass), the tank frame's body force and the fluid
-    parameters p (rho0, c0, h, alpha, beta, eta2). Returns (indices of the water near
+    parameters p (rho0, c0, h, alpha, beta, eta2, kernel). Returns (indices of the water near
     the walls, their acc and drho terms, each wall particle's reaction force)."""
     h = p.h
     wpos, anchor, normal, wvel, wacc = walls.kinematics(x, v, a)
     near = points_near(pos, wpos, 2 * h)
     fpos, frho = pos[near], rho[near]
     fpres = tait_pressure(frho, p.rho0, p.c0)
-    wpres = wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, *body_force, h)
+    wpres = wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, *body_force, h, p.kernel)
     wrho = density_from_pressure(wpres, p.rho0, p.c0)
     da, dr = np.zeros((len(near), 2)), np.zeros(len(near))
     wforce = np.zeros((len(wpos), 2))
     wall_rates(
-        fpos, vel[near], frho, fpres, p.c0 * (frho / p.rho0) ** 3, mass[near],
+        fpos, vel[near], frho, fpres, sound_speed(frho, p.rho0, p.c0), mass[near],
         wpos, wvel, wrho, wpres, p.rho0 * walls.volume, anchor, normal,
-        p.c0, h, p.alpha, p.beta, p.eta2, da, dr, wforce,
+        p.c0, h, p.alpha, p.beta, p.eta2, p.kernel, da, dr, wforce,
     )  # fmt: skip
     return near, da, dr, wforce
 
@@ -143,7 +144,7 @@ def reach_cells(points, others, h):
 
 
 @njit(cache=True, parallel=True)
-def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h):
+def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h, kernel):
     """Adami's extrapolated pressure of each wall particle (0 with no water in reach)."""
     nw = wpos.shape[0]
     out = np.zeros(nw)
@@ -165,7 +166,7 @@ def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h):
                 r2 = dx * dx + dy * dy
                 if r2 >= r2max or not in_front(fpos[f, 0], fpos[f, 1], anchor, normal, b):
                     continue
-                w = kernel_w(math.sqrt(r2), h)
+                w = w_of(kernel, math.sqrt(r2), h)
                 sw += w
                 sp += fpres[f] * w
                 srx += frho[f] * dx * w
@@ -179,24 +180,26 @@ def wall_pressure(wpos, anchor, normal, wacc, fpos, frho, fpres, bx, by, h):
 
 @njit(cache=True, inline="always")
 def pair_coefficient(
-    dx, dy, du, dw, rho_f, p_f, c_f, rho_w, p_w, c0, m_other, h, alpha, beta, eta2
+    dx, dy, du, dw, rho_f, p_f, c_f, rho_w, p_w, c0, m_other, h, alpha, beta, eta2, kernel
 ):
-    """(momentum coefficient, continuity term) of a water-wall pair, as in pair_rates:
-    a_f += coef * (dx, dy), drho_f += cont, with (dx, dy) = r_f - r_w."""
+    """(momentum coefficient, continuity term) of a water-wall pair, the fluid's pair terms
+    (sphfem.fluid.pair_terms) with the wall's sound speed c0: a_f += coef * (dx, dy),
+    drho_f += cont, with (dx, dy) = r_f - r_w."""
     r2 = dx * dx + dy * dy
     r = math.sqrt(r2)
-    f = kernel_dwdr(r, h) / r
+    f = dwdr_of(kernel, r, h) / r
     vdotr = du * dx + dw * dy
-    mu = h * min(vdotr, 0.0) / (r2 + eta2 * h * h)
-    visc = (-alpha * 0.5 * (c_f + c0) * mu + beta * mu * mu) * 2.0 / (rho_f + rho_w)
-    coef = -m_other * (p_f / (rho_f * rho_f) + p_w / (rho_w * rho_w) + visc) * f
-    return coef, m_other * vdotr * f
+    visc = artificial_viscosity(
+        vdotr, r2, h, eta2 * h * h, alpha, beta, 0.5 * (c_f + c0), 2.0 / (rho_f + rho_w)
+    )
+    coef = momentum(m_other, p_f / (rho_f * rho_f), p_w, rho_w, visc, f)
+    return coef, continuity(m_other, vdotr, f)
 
 
 @njit(cache=True, inline="always")
 def water_wall_terms(
     f, b, fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres, wmass, anchor, normal,
-    c0, h, alpha, beta, eta2,
+    c0, h, alpha, beta, eta2, kernel,
 ):  # fmt: skip
     """(in reach, momentum coefficient, continuity term, dx, dy) of water particle f and
     wall particle b. Flat arguments: packed in tuples, Numba ran this 20x slower."""
@@ -207,7 +210,7 @@ def water_wall_terms(
         return False, 0.0, 0.0, dx, dy
     coef, cont = pair_coefficient(
         dx, dy, fvel[f, 0] - wvel[b, 0], fvel[f, 1] - wvel[b, 1], frho[f], fpres[f],
-        fsound[f], wrho[b], wpres[b], c0, wmass[b], h, alpha, beta, eta2,
+        fsound[f], wrho[b], wpres[b], c0, wmass[b], h, alpha, beta, eta2, kernel,
     )  # fmt: skip
     return True, coef, cont, dx, dy
 
@@ -216,7 +219,7 @@ def water_wall_terms(
 def wall_rates(
     fpos, fvel, frho, fpres, fsound, fmass,
     wpos, wvel, wrho, wpres, wmass, anchor, normal,
-    c0, h, alpha, beta, eta2, acc, drho, wforce,
+    c0, h, alpha, beta, eta2, kernel, acc, drho, wforce,
 ):  # fmt: skip
     """Add the wall particles' pressure, viscosity and continuity terms to the water's
     acc and drho (rows of fpos), and write each wall particle's reaction wforce."""
@@ -231,7 +234,7 @@ def wall_rates(
             for m in range(w_start[jy * nx + jx0], w_start[jy * nx + jx1 + 1]):
                 near, coef, cont, dx, dy = water_wall_terms(
                     f, w_order[m], fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres,
-                    wmass, anchor, normal, c0, h, alpha, beta, eta2,
+                    wmass, anchor, normal, c0, h, alpha, beta, eta2, kernel,
                 )  # fmt: skip
                 if near:
                     acc[f, 0] += coef * dx
@@ -247,7 +250,7 @@ def wall_rates(
                 f = f_order[m]
                 near, coef, _, dx, dy = water_wall_terms(
                     f, b, fpos, fvel, frho, fpres, fsound, wpos, wvel, wrho, wpres, wmass,
-                    anchor, normal, c0, h, alpha, beta, eta2,
+                    anchor, normal, c0, h, alpha, beta, eta2, kernel,
                 )  # fmt: skip
                 if near:
                     fx -= fmass[f] * coef * dx

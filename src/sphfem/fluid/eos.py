@@ -1,6 +1,12 @@
-"""Tait equation of state (docs/method.md section 2): P = B [(rho/rho0)^7 - 1], B = rho0 c0^2/7."""
+"""Tait equation of state (docs/method.md section 2): P = B [(rho/rho0)^7 - 1], B = rho0 c0^2/7,
+with the sound speed c = c0 (rho/rho0)^3 that goes with it.
+
+The scalar functions are the one home of the formulas: the compiled loops inline them,
+and the array functions below loop over them.
+"""
 
 import numpy as np
+from numba import njit
 
 GAMMA = 7.0
 
@@ -10,14 +16,70 @@ def tait_b(rho0, c0):
     return rho0 * c0 * c0 / GAMMA
 
 
-def tait_pressure(rho, rho0, c0):
+@njit(cache=True, inline="always")
+def pressure_of(rho, rho0, b):
     """P(rho) = B [(rho/rho0)^7 - 1]."""
-    return tait_b(rho0, c0) * ((np.asarray(rho) / rho0) ** GAMMA - 1.0)
+    x = rho / rho0
+    return b * (x**7 - 1.0)
+
+
+@njit(cache=True, inline="always")
+def density_of(p, rho0, b):
+    """rho(P), the inverse of pressure_of."""
+    return rho0 * (1.0 + p / b) ** (1.0 / GAMMA)
+
+
+@njit(cache=True, inline="always")
+def sound_of(rho, rho0, c0):
+    """c(rho) = c0 (rho/rho0)^((gamma - 1)/2) = c0 (rho/rho0)^3."""
+    x = rho / rho0
+    return c0 * x * x * x
+
+
+@njit(cache=True)
+def _pressures(rho, rho0, b):
+    out = np.empty_like(rho)
+    for k in range(rho.size):
+        out.flat[k] = pressure_of(rho.flat[k], rho0, b)
+    return out
+
+
+@njit(cache=True)
+def _densities(p, rho0, b):
+    out = np.empty_like(p)
+    for k in range(p.size):
+        out.flat[k] = density_of(p.flat[k], rho0, b)
+    return out
+
+
+@njit(cache=True)
+def _sounds(rho, rho0, c0):
+    out = np.empty_like(rho)
+    for k in range(rho.size):
+        out.flat[k] = sound_of(rho.flat[k], rho0, c0)
+    return out
+
+
+def _elementwise(loop, a, *constants):
+    """loop over the values of a (an array or a number), shaped as a (a number for one)."""
+    a = np.asarray(a, dtype=float)
+    out = loop(np.ascontiguousarray(a.reshape(-1)), *(float(c) for c in constants))
+    return out.reshape(a.shape)[()]
+
+
+def tait_pressure(rho, rho0, c0):
+    """P(rho) of densities."""
+    return _elementwise(_pressures, rho, rho0, tait_b(rho0, c0))
 
 
 def density_from_pressure(p, rho0, c0):
-    """Inverse of the Tait equation."""
-    return rho0 * (1.0 + np.asarray(p) / tait_b(rho0, c0)) ** (1.0 / GAMMA)
+    """rho(P) of pressures."""
+    return _elementwise(_densities, p, rho0, tait_b(rho0, c0))
+
+
+def sound_speed(rho, rho0, c0):
+    """c(rho) of densities."""
+    return _elementwise(_sounds, rho, rho0, c0)
 
 
 def compressive_energy(rho, mass, rho0, c0):

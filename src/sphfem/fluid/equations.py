@@ -34,6 +34,7 @@ forces (gravity, frame forces) are added by the caller.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -41,6 +42,17 @@ from numba import njit, prange
 from sphfem.fluid.blockers import segment_clear_of_box, segments_cross
 from sphfem.fluid.kernel import dwdr_of, w_of
 from sphfem.fluid.neighbours import stencil
+from sphfem.fluid.pair_terms import (
+    anti_clumping,
+    artificial_viscosity,
+    concentration_weight,
+    continuity,
+    density_diffusion,
+    divergence_of_position,
+    momentum,
+    pair_lack,
+    xsph_weight,
+)
 
 # div r = 2 in 2D where the kernel's support is full (2.03 on a lattice at h = 1.33 dx);
 # 1.28 on a free surface's first row, 1.89 on its second
@@ -54,63 +66,87 @@ PAIR_DISTANCE = 0.25
 PAIR_RELAX = 0.25
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(
-    pos,
-    vel,
-    rho,
-    pres,
-    mass,
-    sound,
-    dyn,
-    order,
-    n_fluid,
-    cell_start,
-    x0,
-    y0,
-    cell_size,
-    nx,
-    ny,
-    reach,
-    h,
-    alpha,
-    beta,
-    eta2,
-    eps_xsph,
-    delta_coef,
-    kernel,
-    shift_coef,
-    shift_r,
-    w_dx,
-    pair_distance,
-    divr_prev,
-    blk_seg,
-    blk_begin,
-    blk_end,
-    blk_list,
-    clearance,
-    acc,
-    drho,
-    xsph,
-    shift,
-    divr,
-):
-    """Accumulate the rates of the fluid particles.
+class PairParameters(NamedTuple):
+    """The scheme's constants as the pair loop takes them."""
 
-    The particle arrays (pos ... dyn) are in cell order; order[k] is the
-    original index of sorted particle k, and original indices < n_fluid are
-    fluid particles, the rest ghosts. Sorted particle k may be cut off by the blocking
-    segments blk_list[blk_begin[k]:blk_end[k]] (rows of blk_seg); clearance[k] is
-    its distance to them (`blockers.particle_blockers`). acc, drho, xsph, shift and divr
-    (div r, for the next step's divr_prev, sorted as pos) are written at the original
-    fluid indices; shift_coef = S h^2, 0 for no shifting; pair_distance = PAIR_DISTANCE dx.
-    Every particle gathers from its own neighbours, so the result does not depend on the
-    thread count.
+    h: float
+    alpha: float  # artificial viscosity
+    beta: float
+    eta2h2: float  # eta^2 h^2
+    xsph: float  # XSPH's epsilon
+    delta_coef: float  # delta-SPH's delta h c0 (0: off)
+    kernel: int  # sphfem.fluid.kernel.KERNELS
+    shift_coef: float  # the shifting's S h^2 (0: no shifting)
+    shift_r: float  # R, its anti-clumping weight
+    w_dx: float  # W(dx)
+    pair_distance: float  # PAIR_DISTANCE dx
+
+
+class Blocking(NamedTuple):
+    """The segments that may cut the pairs of each sorted particle k: rows
+    list[begin[k]:end[k]] of seg (ax, ay, bx, by), at distance clearance[k] from it
+    (`blockers.particle_blockers`)."""
+
+    seg: np.ndarray
+    begin: np.ndarray
+    end: np.ndarray
+    list: np.ndarray
+    clearance: np.ndarray
+
+
+class Rates(NamedTuple):
+    """What pair_rates writes, at the fluid particles' original indices."""
+
+    acc: np.ndarray  # dv/dt, body forces excluded
+    drho: np.ndarray  # drho/dt
+    xsph: np.ndarray  # the XSPH velocity correction
+    shift: np.ndarray  # the step's displacement by shifting (0 without)
+    divr: np.ndarray  # div r (the next step's surface test; 2 without shifting)
+
+
+@njit(cache=True, inline="always")
+def blocked_pair(xi, yi, xj, yj, blocking, k, m):
+    """True when a segment of particle k's blocking list crosses the pair's line of sight
+    (only tried where the two clearances allow a crossing: a segment cutting the pair is
+    d_i from i and d_j from j along it; touching by a hair counts)."""
+    b0, b1 = blocking.begin[k], blocking.end[k]
+    if b1 <= b0:
+        return False
+    dx, dy = xi - xj, yi - yj
+    if blocking.clearance[k] + blocking.clearance[m] > (1.0 + 1e-9) * math.sqrt(dx * dx + dy * dy):
+        return False
+    seg = blocking.seg
+    # the pair's box, to pass over segments clear of it cheaply
+    pxlo, pxhi = min(xi, xj), max(xi, xj)
+    pylo, pyhi = min(yi, yj), max(yi, yj)
+    for q in range(b0, b1):
+        sg = blocking.list[q]
+        if segment_clear_of_box(seg, sg, pxlo, pxhi, pylo, pyhi):
+            continue
+        if segments_cross(xi, yi, xj, yj, seg[sg, 0], seg[sg, 1], seg[sg, 2], seg[sg, 3]):
+            return True
+    return False
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def pair_rates(f, grid, prm, blocking, out):
+    """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
+    arrays in cell order; f.order[k] is the original index of sorted particle k, and
+    original indices < f.n_fluid are fluid particles, the rest ghosts) into out (Rates),
+    with the cell grid's search tuple `grid`, the constants prm (PairParameters) and
+    the blocking segments (Blocking). Every particle gathers from its own neighbours,
+    so the result does not depend on the thread count.
     """
+    x0, y0, cell_size, nx, ny, reach = grid
+    pos, vel, rho, pres, mass, sound, dyn = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound, f.dyn
+    order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
+    # the outputs unpacked before the parallel loop: written through the tuple's fields
+    # inside it, Numba's parallel loop left them unwritten
+    acc, drho, xsph, shift, divr = out
+    h, kernel, xsph_eps = prm.h, prm.kernel, prm.xsph
+    shifting = prm.shift_coef > 0.0
     n = pos.shape[0]
     r2max = 4.0 * h * h
-    eta2h2 = eta2 * h * h
-    touching = 1.0 + 1e-9  # so that a touching pair, d_i + d_j = r_ij, is tried
     for k in prange(n):
         i = order[k]
         if i >= n_fluid:
@@ -137,9 +173,6 @@ def pair_rates(
         ty = 0.0
         cut_near = False
         jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
-        # blocking segments that could cut a pair of this particle (usually none)
-        b0, b1 = blk_begin[k], blk_end[k]
-        clear_i = clearance[k]
         for jy in range(jy0, jy1 + 1):
             # the cells of a stencil row are contiguous in cell order
             for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
@@ -150,78 +183,51 @@ def pair_rates(
                 r2 = dx * dx + dy * dy
                 if r2 >= r2max or r2 == 0.0:
                     continue
-                # a segment cutting the pair is d_i from i and d_j from j along it
-                if b1 > b0 and clear_i + clearance[m] <= touching * math.sqrt(r2):
-                    blocked = False
-                    # the pair's box, to pass over segments clear of it cheaply
-                    pxlo, pxhi = min(xi, pos[m, 0]), max(xi, pos[m, 0])
-                    pylo, pyhi = min(yi, pos[m, 1]), max(yi, pos[m, 1])
-                    for q in range(b0, b1):
-                        sg = blk_list[q]
-                        if segment_clear_of_box(blk_seg, sg, pxlo, pxhi, pylo, pyhi):
-                            continue
-                        if segments_cross(
-                            xi,
-                            yi,
-                            pos[m, 0],
-                            pos[m, 1],
-                            blk_seg[sg, 0],
-                            blk_seg[sg, 1],
-                            blk_seg[sg, 2],
-                            blk_seg[sg, 3],
-                        ):
-                            blocked = True
-                            break
-                    if blocked:
-                        continue
+                if blocked_pair(xi, yi, pos[m, 0], pos[m, 1], blocking, k, m):
+                    continue
                 r = math.sqrt(r2)
-                f = dwdr_of(kernel, r, h) / r  # grad_i W = f * r_ij
+                fr = dwdr_of(kernel, r, h) / r  # grad_i W = fr * r_ij
                 du = ui - vel[m, 0]
                 dw = wi - vel[m, 1]
                 mj = mass[m]
                 rhoj = rho[m]
                 vdotr = du * dx + dw * dy
-                dr += mj * vdotr * f
-                # Pi_ij acts on approaching pairs only; min() instead of a branch,
-                # which a disordered flow would mispredict half of the time
-                mu = h * min(vdotr, 0.0) / (r2 + eta2h2)
+                dr += continuity(mj, vdotr, fr)
                 inv_rhobar = 2.0 / (rhoi + rhoj)
                 cbar = 0.5 * (ci + sound[m])
-                visc = (-alpha * cbar * mu + beta * mu * mu) * inv_rhobar
-                coef = -mj * (pi_rho2 + pres[m] / (rhoj * rhoj) + visc) * f
+                visc = artificial_viscosity(
+                    vdotr, r2, h, prm.eta2h2, prm.alpha, prm.beta, cbar, inv_rhobar
+                )
+                coef = momentum(mj, pi_rho2, pres[m], rhoj, visc, fr)
                 ax += coef * dx
                 ay += coef * dy
                 wij = w_of(kernel, r, h)
-                sfac = mj * inv_rhobar * wij
+                sfac = xsph_weight(mj, inv_rhobar, wij)
                 sx -= sfac * du
                 sy -= sfac * dw
-                if delta_coef > 0.0:
-                    # r_ji . grad_i W / |r|^2 = -f
-                    dr += delta_coef * 2.0 * (dyn[m] - di) * (-f) * mj / rhoj
-                if shift_coef > 0.0:
-                    vf = mj * inv_rhobar * f
+                if prm.delta_coef > 0.0:
+                    dr += density_diffusion(prm.delta_coef, di, dyn[m], fr, mj, rhoj)
+                if shifting:
+                    vf = concentration_weight(mj, inv_rhobar, fr)
                     gcx += vf * dx
                     gcy += vf * dy
-                    wr = wij / w_dx
-                    wr2 = wr * wr
-                    vf *= 1.0 + shift_r * wr2 * wr2
+                    vf *= anti_clumping(wij, prm.w_dx, prm.shift_r)
                     shx += vf * dx
                     shy += vf * dy
-                    if r < pair_distance:
-                        # a pair closer than pair_distance: moved apart along its line by
-                        # PAIR_RELAX of the lack, shared by mass (not projected, so a pair
+                    if r < prm.pair_distance:
+                        # moved apart along the pair's line (not projected, so a pair
                         # along a face's normal parts too)
-                        lack = (pair_distance - r) / r * mj / (mass[k] + mj)
+                        lack = pair_lack(prm.pair_distance, r, mass[k], mj)
                         px += lack * dx
                         py += lack * dy
-                    dvr -= mj / rhoj * f * r2
+                    dvr += divergence_of_position(mj, rhoj, fr, r2)
                     if divr_prev[m] < SURFACE_DIV_R:
                         cut_near = True
                         tx -= wij * dx
                         ty -= wij * dy
-        if shift_coef > 0.0:
-            shx *= -shift_coef
-            shy *= -shift_coef
+        if shifting:
+            shx *= -prm.shift_coef
+            shy *= -prm.shift_coef
             ox, oy = 0.0, 0.0
             if dvr < SURFACE_DIV_R:
                 ox, oy = -gcx, -gcy
@@ -232,9 +238,9 @@ def pair_rates(
                 # the whole normal part: keeping its inward half (a particle may move into
                 # the water) ratchets surface particles inwards, and a resting column on a
                 # plate sank 5.4 mm/s so
-                out = (shx * ox + shy * oy) / nn
-                shx -= out * ox / nn
-                shy -= out * oy / nn
+                normal_part = (shx * ox + shy * oy) / nn
+                shx -= normal_part * ox / nn
+                shy -= normal_part * oy / nn
             shx += PAIR_RELAX * px
             shy += PAIR_RELAX * py
             size = math.sqrt(shx * shx + shy * shy)
@@ -247,11 +253,11 @@ def pair_rates(
         acc[i, 0] = ax
         acc[i, 1] = ay
         drho[i] = dr
-        xsph[i, 0] = eps_xsph * sx
-        xsph[i, 1] = eps_xsph * sy
+        xsph[i, 0] = xsph_eps * sx
+        xsph[i, 1] = xsph_eps * sy
 
 
-def allocate_rates(n):
-    """Arrays that pair_rates fills for n fluid particles: acc, drho, xsph, shift, divr
-    (shift 0 and div r 2, the full kernel's, when shifting is off)."""
-    return np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2)), np.full(n, 2.0)
+def allocate_rates(n) -> Rates:
+    """The arrays pair_rates fills for n fluid particles (shift 0 and div r 2, the full
+    kernel's, when shifting is off)."""
+    return Rates(np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2)), np.full(n, 2.0))

@@ -6,13 +6,21 @@ equations on it. Body forces and time integration belong to the caller.
 """
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from sphfem.fluid.blockers import bin_blockers, no_blockers, particle_blockers
-from sphfem.fluid.eos import GAMMA
-from sphfem.fluid.equations import PAIR_DISTANCE, allocate_rates, pair_rates
+from sphfem.fluid.eos import density_of, pressure_of, sound_of, tait_b
+from sphfem.fluid.equations import (
+    PAIR_DISTANCE,
+    Blocking,
+    PairParameters,
+    Rates,
+    allocate_rates,
+    pair_rates,
+)
 from sphfem.fluid.kernel import CUBIC_SPLINE, SUPPORT, w_of
 from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
 from sphfem.fluid.probes import pressure_at, scan_start, surface_at
@@ -38,9 +46,9 @@ class FluidParameters:
     shift_r: float = 0.2  # R, its anti-clumping weight
 
 
-@dataclass
-class ParticleField:
-    """Fluid particles and their ghosts at one instant, sorted into cells."""
+class ParticleField(NamedTuple):
+    """Fluid particles and their ghosts at one instant, sorted into cells (a named tuple:
+    the compiled pair loop takes it whole)."""
 
     pos: np.ndarray
     vel: np.ndarray
@@ -61,7 +69,7 @@ class ParticleField:
 
 
 @njit(cache=True, parallel=True)
-def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, with_dyn):
+def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, b, with_dyn):
     """Fluid and ghost particle data in cell order, with pressure and sound speed.
 
     A ghost's pressure is its source's pressure continued with the hydrostatic
@@ -74,7 +82,6 @@ def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, 
     """
     n_all = all_pos.shape[0]
     n = rho.shape[0]
-    b = rho0 * c0 * c0 / GAMMA
     spos = np.empty((n_all, 2))
     svel = np.empty((n_all, 2))
     srho = np.empty(n_all)
@@ -91,21 +98,18 @@ def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, 
             svel[k, 0] = vel[i, 0]
             svel[k, 1] = vel[i, 1]
             r = rho[i]
-            x = r / rho0
-            p = b * (x**7 - 1.0)
+            p = pressure_of(r, rho0, b)
         else:
             s = src[i - n]
             svel[k, 0] = gvel[i - n, 0]
             svel[k, 1] = gvel[i - n, 1]
-            x = rho[s] / rho0
-            p = b * (x**7 - 1.0) + rho[s] * (
+            p = pressure_of(rho[s], rho0, b) + rho[s] * (
                 bx * (all_pos[i, 0] - all_pos[s, 0]) + by * (all_pos[i, 1] - all_pos[s, 1])
             )
-            r = rho0 * (1.0 + p / b) ** (1.0 / GAMMA)
-        x = r / rho0
+            r = density_of(p, rho0, b)
         srho[k] = r
         spres[k] = p
-        ssound[k] = c0 * x * x * x
+        ssound[k] = sound_of(r, rho0, c0)
         smass[k] = mass[s]
         if with_dyn:
             sdyn[k] = rho[s] - rho0 * (bx * all_pos[s, 0] + by * all_pos[s, 1]) / (c0 * c0)
@@ -141,6 +145,20 @@ class FluidScheme:
             -reach, -reach, params.tank_length + reach, params.tank_height + reach, reach
         )
         self._no_blockers = no_blockers(0)
+        p = params
+        self.pair_parameters = PairParameters(
+            h=float(p.h),
+            alpha=float(p.alpha),
+            beta=float(p.beta),
+            eta2h2=float(p.eta2 * p.h * p.h),
+            xsph=float(p.xsph),
+            delta_coef=float(p.delta_sph * p.h * p.c0),
+            kernel=int(p.kernel),
+            shift_coef=float(p.shift * p.h * p.h),
+            shift_r=float(p.shift_r),
+            w_dx=float(w_of(p.kernel, p.dx, p.h)),
+            pair_distance=float(PAIR_DISTANCE * p.dx),
+        )
 
     def field(self, pos, vel, rho, mass, body=(0.0, 0.0), divr=None) -> ParticleField:
         """Add the mirror ghosts and sort everything into cells.
@@ -168,6 +186,7 @@ class FluidScheme:
             float(body[1]),
             p.rho0,
             p.c0,
+            tait_b(p.rho0, p.c0),
             p.delta_sph > 0.0,
         )
         return ParticleField(
@@ -195,60 +214,32 @@ class FluidScheme:
         g = self.grid
         return sort_into_cells(pos, *g.cells)[0]
 
-    def rates(self, f: ParticleField, blockers=None):
-        """(acc, drho/dt, XSPH velocity correction, shift, div r) of the fluid particles,
-        body forces excluded; the shift is the step's displacement by particle shifting
-        (0 without). `blockers`: (n, 4) segments (ax, ay, bx, by) no pair may see across."""
-        p, g = self.p, self.grid
-        acc, drho, xsph, shift, divr = allocate_rates(f.n_fluid)
+    def rates(self, f: ParticleField, blockers=None) -> Rates:
+        """The rates of the fluid particles (equations.Rates), body forces excluded; the
+        shift is the step's displacement by particle shifting (0 without). `blockers`:
+        (n, 4) segments (ax, ay, bx, by) no pair may see across."""
+        out = allocate_rates(f.n_fluid)
+        pair_rates(f, self.grid.search, self.pair_parameters, self.blocking(f, blockers), out)
+        return out
+
+    def blocking(self, f: ParticleField, blockers=None) -> Blocking:
+        """Each sorted particle's list of the segments (and their mirror images) that may
+        cut its pairs (equations.Blocking)."""
+        g = self.grid
         if blockers is None or len(blockers) == 0:
             n = len(f.pos)
             if len(self._no_blockers[4]) < n:  # with room: the ghost count changes each step
                 self._no_blockers = no_blockers(2 * n)
-            blk_seg, begin, end, blk_list, far = self._no_blockers
-            blk_begin, blk_end, clearance = begin[:n], end[:n], far[:n]
-        else:
-            blk_seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
-            seg_list, seg_start, window = bin_blockers(blk_seg, *g.search)
-            blk_begin, blk_end, blk_list, clearance = particle_blockers(
-                f.pos, f.cell_start, g.nx, blk_seg, seg_list, seg_start, window, SUPPORT * p.h
-            )
-        pair_rates(
-            f.pos,
-            f.vel,
-            f.rho,
-            f.pres,
-            f.mass,
-            f.sound,
-            f.dyn,
-            f.order,
-            f.n_fluid,
-            f.cell_start,
-            *g.search,
-            p.h,
-            p.alpha,
-            p.beta,
-            p.eta2,
-            p.xsph,
-            p.delta_sph * p.h * p.c0,
-            p.kernel,
-            p.shift * p.h * p.h,
-            p.shift_r,
-            w_of(p.kernel, p.dx, p.h),
-            PAIR_DISTANCE * p.dx,
-            f.divr_prev,
-            blk_seg,
-            blk_begin,
-            blk_end,
-            blk_list,
-            clearance,
-            acc,
-            drho,
-            xsph,
-            shift,
-            divr,
+            seg, begin, end, lists, far = self._no_blockers
+            return Blocking(seg, begin[:n], end[:n], lists, far[:n])
+        seg = self._with_mirror_images(np.asarray(blockers, dtype=float))
+        seg_list, seg_start, window = bin_blockers(seg, *g.search)
+        return Blocking(
+            seg,
+            *particle_blockers(
+                f.pos, f.cell_start, g.nx, seg, seg_list, seg_start, window, SUPPORT * self.p.h
+            ),
         )
-        return acc, drho, xsph, shift, divr
 
     def _with_mirror_images(self, seg):
         """Blocking segments and their images across the tank walls: a ghost particle is
