@@ -36,7 +36,8 @@ def main():
     kin = sim.motion.kinematics(state.t)
     vel_n, rho_n = state.predicted()
     body = sim.motion.uniform_body_force(kin, sim.case.gravity)
-    call = (solid.walls, x, v, a, state.pos, vel_n, rho_n, state.mass, body, sim.scheme.p)
+    walls = sim.coupling.walls[0]
+    call = (walls, x, v, a, state.pos, vel_n, rho_n, state.mass, body, sim.scheme.p)
     near = water_wall_forces(*call)[0]
     best = float("inf")
     for _ in range(args.repeats):
@@ -45,7 +46,7 @@ def main():
             water_wall_forces(*call)
         best = min(best, (time.perf_counter() - t0) / 200)
     print(
-        f"water_wall_forces: wall_particles={len(solid.walls.seg)} water_near={len(near)} "
+        f"water_wall_forces: wall_particles={len(walls.seg)} water_near={len(near)} "
         f"particles={len(state.mass)} threads={args.threads} us_per_call={1e6 * best:.1f}"
     )
 

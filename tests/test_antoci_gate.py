@@ -67,7 +67,7 @@ def test_the_horizontal_peak_is_within_5_percent_of_the_experiment(gate_run):
 # Today's measured response (docs/validation.md), pinned so that a regression of a
 # couple of millimetres in the gate's motion fails: (value, bound) in m and s
 TODAY = {
-    "contact": {"peak": (37.5e-3, 1.0e-3), "t_peak": (0.130, 0.015), "rms": (12.8e-3, 1.0e-3),
+    "contact": {"peak": (37.5e-3, 1.0e-3), "t_peak": (0.1175, 0.0075), "rms": (12.8e-3, 1.0e-3),
                 "peak_y": (11.4e-3, 1.0e-3)},
     "wall_particles": {"peak": (33.4e-3, 1.0e-3)},
 }  # fmt: skip
@@ -78,13 +78,19 @@ def gate_response(series):
     x = history_error(s["t"], s["gate_ux_tip"], *read_reference(DATA / "antoci2007_exp_tip_x.dat"))
     y = history_error(s["t"], s["gate_uy_tip"], *read_reference(DATA / "antoci2007_exp_tip_y.dat"))
     span = s["t"] <= 0.4
-    t_peak = float(s["t"][span][np.argmax(s["gate_ux_tip"][span])])
+    # the peak is flat and rippled by the gate's own vibration, so its top's time is the
+    # middle of the span above 95 % of it: the largest row itself moved from 0.130 to
+    # 0.115 and 0.110 s with changes of round-off size, its top stayed 0.095-0.140 s
+    t, u = s["t"][span], s["gate_ux_tip"][span]
+    top = np.nonzero(u >= 0.95 * u.max())[0]
+    t_peak = 0.5 * float(t[top[0]] + t[top[-1]])
     return {"peak": x.peak, "t_peak": t_peak, "rms": x.rms, "peak_y": y.peak}
 
 
 def test_the_gate_response_stays_where_it_was_measured(gate_run):
     """The contact coupling's horizontal peak (37.5 mm against the measured 46.0), its time
-    (0.130 s against 0.16; the peak is flat, so 15 ms), the RMS error against the
+    (the middle of its top, above 95 % of it, 0.1175 s, within three of its 2.5 ms steps;
+    the experiment peaks at 0.16 s), the RMS error against the
     experiment (12.8 mm) and the vertical peak (11.4 mm against 17.1) each within 1 mm of
     what docs/validation.md reports: the misses are known and stated, and a drift is seen."""
     got = gate_response(gate_run.series)

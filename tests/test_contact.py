@@ -282,15 +282,16 @@ def test_the_compiled_contact_passes_equal_the_reference_path(gap):
     results = []
     for compiled in (True, False):
         b, pos, vel = copy.deepcopy(body), moved.pos.copy(), moved.vel.copy()
+        link = copy.deepcopy(sim.coupling.links[0])
         step.COMPILED_PASSES = compiled
         try:
             k = step.advance_coupled(
                 b, sim.motion, kin, sim.motion.kinematics(state.t + dt), case.gravity, dt,
-                pos, vel, moved.mass, case.h, gap=gap * case.resolution.spacing,
+                pos, vel, moved.mass, case.h, gap=gap * case.resolution.spacing, link=link,
             )  # fmt: skip
         finally:
             step.COMPILED_PASSES = True
-        results.append((k, pos, vel, b.state.u, b.contact_owed()))
+        results.append((k, pos, vel, b.state.u, link.contact_owed()))
     (k1, *a), (k2, *b) = results
     assert k1 == k2 > 0
     for x, y in zip(a, b, strict=True):

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import sphfem.coupling.methods as methods
 import sphfem.simulation as simulation
 from sphfem.case import case_from_dict
 from sphfem.coupling import step
@@ -45,7 +46,7 @@ def slip_in_a_run(monkeypatch, contact):
     # the NumPy passes for frictionless contact too (equal to the compiled ones to
     # round-off: test_contact.py), which search through find_invaders
     monkeypatch.setattr(step, "COMPILED_PASSES", False)
-    couple = simulation.advance_coupled
+    couple = methods.advance_coupled
     worst = {"slip": 0.0, "speed": 0.0, "held": 0}
 
     def checked(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw):
@@ -69,7 +70,7 @@ def slip_in_a_run(monkeypatch, contact):
             worst["held"] += int(held.sum())
         return n
 
-    monkeypatch.setattr(simulation, "advance_coupled", checked)
+    monkeypatch.setattr(methods, "advance_coupled", checked)
     baffle_tank({"contact": contact}).run()
     print(f"{contact}: {worst['held']} corrections, largest slip {worst['slip']:.3e} m/s, "
           f"faces' tangential speed up to {worst['speed']:.3e} m/s")  # fmt: skip
@@ -108,7 +109,7 @@ def distance_to_faces(points, x, faces):
 def closest_to_the_faces(monkeypatch, gap):
     """The baffle tank with `gap` (in spacings), E = 1e7 Pa: the smallest distance of any
     particle near the baffle to its faces after each coupled step [spacings]."""
-    couple = simulation.advance_coupled
+    couple = methods.advance_coupled
     closest = [np.inf]
 
     def checked(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw):
@@ -119,7 +120,7 @@ def closest_to_the_faces(monkeypatch, gap):
             closest[0] = min(closest[0], d.min())
         return n
 
-    monkeypatch.setattr(simulation, "advance_coupled", checked)
+    monkeypatch.setattr(methods, "advance_coupled", checked)
     sim = baffle_tank({"gap": gap}, young=1.0e7)
     sim.run()
     return closest[0] / sim.case.resolution.spacing
@@ -155,7 +156,8 @@ def test_a_face_on_the_floor_takes_no_contact(keep_wall_faces):
         body.faces = np.ascontiguousarray(body.mesh.boundary)
     pos = np.array([[0.15 - 0.0015 + 3e-4, 2e-4]])
     vel, mass = np.zeros((1, 2)), np.array([1000.0 * 0.005**2])
-    step.touch_rigid(body, 1e-4, pos, vel, mass, sim.case.h)  # the faces as they stand
+    link = sim.coupling.links[0]
+    step.touch_rigid(body, link, 1e-4, pos, vel, mass, sim.case.h)  # the faces as they stand
     print(f"the particle ends at {pos[0]}")
     if keep_wall_faces:
         assert pos[0, 1] < 0.0  # through the floor

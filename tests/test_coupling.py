@@ -89,15 +89,15 @@ def test_the_hydrostatic_check_catches_a_coupling_that_carries_98_percent(monkey
     """The 1 % bounds above can fail: wall particles that hand the plate 98 % of the
     water's force (the particles still feel all of it) leave the plate 2 % short of
     the dry one and the force 2 % short of the weight (measured: -1.79 %, 98.20 %)."""
-    import sphfem.simulation as simulation
+    import sphfem.coupling.methods as methods
 
-    forces = simulation.water_wall_forces
+    forces = methods.water_wall_forces
 
     def short(*args):
         near, da, dr, wforce = forces(*args)
         return near, da, dr, 0.98 * wforce
 
-    monkeypatch.setattr(simulation, "water_wall_forces", short)
+    monkeypatch.setattr(methods, "water_wall_forces", short)
     _, deflection, force, _, _ = hydrostatic_plate("wall_particles")
     assert abs(deflection - 1) > 0.01 and abs(force - 1) > 0.01
 
@@ -160,7 +160,9 @@ def total_momentum(sim, state):
     for body in sim.solids:
         s = body.structure
         p = p + s.asm.expand(s.mass_matrix() @ body.state.v).reshape(-1, 2).sum(axis=0)
-        p = p + s.asm.expand(body.contact_owed()).reshape(-1, 2).sum(axis=0)
+    for link in sim.coupling.links:
+        s = link.body.structure
+        p = p + s.asm.expand(link.contact_owed()).reshape(-1, 2).sum(axis=0)
     return p
 
 
@@ -222,7 +224,7 @@ def impact_with_contact_work(monkeypatch, over_push=1.0):
     velocity). `over_push` > 1 breaks the contact on purpose: each invader leaves with
     that multiple of its correction's velocity. Returns (the series, rows of (t, work
     on the particles, work on the plate))."""
-    import sphfem.simulation as simulation
+    import sphfem.coupling.methods as methods
     from sphfem.coupling import step
 
     if over_push != 1.0:
@@ -233,18 +235,18 @@ def impact_with_contact_work(monkeypatch, over_push=1.0):
             vel[part] += (over_push - 1.0) * du / dt
 
         monkeypatch.setattr(step, "apply_corrections", pushing)
-    couple = simulation.advance_coupled
+    couple = methods.advance_coupled
     on_particles, rows = [0.0], []
 
     def counted(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw):
         before = 0.5 * mass @ np.einsum("ij,ij->i", vel, vel)
         n = couple(body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, *args, **kw)
         on_particles[0] += 0.5 * mass @ np.einsum("ij,ij->i", vel, vel) - before
-        on_plate = body.work[0] + float(body.contact_owed() @ body.state.v)
+        on_plate = body.work[0] + float(kw["link"].contact_owed() @ body.state.v)
         rows.append((kin_next.t, on_particles[0], on_plate))
         return n
 
-    monkeypatch.setattr(simulation, "advance_coupled", counted)
+    monkeypatch.setattr(methods, "advance_coupled", counted)
     return thrown_plate(0.001).run().series, np.array(rows)
 
 
@@ -403,7 +405,7 @@ def sliding_contact(contact):
     from sphfem.coupling.step import advance_coupled
 
     sim = thrown_plate(0.005)
-    body = sim.solids[0]
+    body, link = sim.solids[0], sim.coupling.links[0]
     v = np.tile([0.5, 0.0], len(body.mesh.nodes))
     body.state.v[:] = v[body.structure.asm.free]
     top = 0.21 + 0.005
@@ -414,13 +416,13 @@ def sliding_contact(contact):
     p0 = mass @ vel + total_momentum(sim, sim.state) - sim.state.mass @ sim.state.vel
     dt = 1e-4
     args = (sim.motion, kin, kin, 0.0, dt)
-    assert advance_coupled(body, *args, pos, vel, mass, 0.0066, no_slip=contact) == 1
+    assert advance_coupled(body, *args, pos, vel, mass, 0.0066, no_slip=contact, link=link) == 1
     u = body.displacement()
     x = body.mesh.nodes + u
     node = np.argmin(np.hypot(*(x - pos[0]).T))  # the top-face node nearest the particle
     v_surface = body.structure.asm.expand(body.state.v).reshape(-1, 2)[node]
     v_particle = vel[0].copy()
-    advance_coupled(body, *args, pos, vel, mass, 0.0066, no_slip=contact)
+    advance_coupled(body, *args, pos, vel, mass, 0.0066, no_slip=contact, link=link)
     p1 = mass @ vel + total_momentum(sim, sim.state) - sim.state.mass @ sim.state.vel
     return v_particle, v_surface, p0, p1
 

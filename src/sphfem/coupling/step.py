@@ -38,7 +38,7 @@ def solid_segments(body):
 
 def advance_coupled(
     body, motion, kin_now, kin_next, gravity, dt, pos, vel, mass, radius, no_slip=False,
-    near=None, acc=None, kick=None, gap=0.0, ids=None,
+    near=None, acc=None, kick=None, gap=0.0, ids=None, *, link,
 ):  # fmt: skip
     """Advance `body` by dt in contact with particles (pos, vel corrected in place).
     Frictionless contact, or with `no_slip` an invader also leaves with the surface's
@@ -55,12 +55,15 @@ def advance_coupled(
     particles pair up (the cubic spline's tensile instability); gap = dx/2 keeps the
     layer where it starts (docs/coupling_plan.md).
 
-    Returns the number of invaders. The body's ledgers gather the contact impulse and the
-    work of the contact and of the loads."""
+    `link`: the contact's state for this solid between steps (coupling.methods.SolidLink),
+    which gathers its impulse and carries its load to the next step.
+
+    Returns the number of invaders. The body's ledger gathers the work of the contact
+    and of the loads."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     if body.structure.n_free == 0:
-        return touch_rigid(body, dt, pos, vel, mass, radius, no_slip, near, acc, kick, gap)
+        return touch_rigid(body, link, dt, pos, vel, mass, radius, no_slip, near, acc, kick, gap)
     wilson = body.integrator
     # A particle's impulse m du_p/dt is half of its contact force (2m/dt^2) du_p times
     # dt. The solid takes that impulse as a hat-shaped load: rising over its step to half
@@ -73,8 +76,8 @@ def advance_coupled(
     # difference below as a velocity jump (docs/soft_baffles.md).
     load_now = body.body_load(motion, kin_now, gravity)
     load_next = body.body_load(motion, kin_next, gravity)
-    carried = body.contact_carried  # at t, falling to 0 at t + dt
-    fluid = body.fluid_load  # the water's force through wall particles (if any), held
+    carried = link.contact_carried  # at t, falling to 0 at t + dt
+    fluid = link.fluid_load  # the water's force through wall particles (if any), held
     factor, rhs = wilson.prepare(body.state, dt, load_now + fluid + carried, load_next + fluid)
     th = wilson.theta
     # Invaders are sought against the solid as it would be at t + dt: first without
@@ -84,7 +87,7 @@ def advance_coupled(
     # to the configuration its invaders were found in.
     known = wilson.known_increment(body.state, dt)
     # before the passes: a no-slip row matches the velocity the particle then has
-    settled = settle_last_contact(body, dt, ids, vel, mass, acc, kick)
+    settled = settle_last_contact(link, dt, ids, vel, mass, acc, kick)
     faces = body.faces
     du_tau_free = factor.solve(rhs)
     # only particles near the solid can touch it: the searches below run on those
@@ -103,16 +106,16 @@ def advance_coupled(
         )  # fmt: skip
     part = near[part]
     apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
-    body.last_contact_ids = part if ids is None else ids[part]
-    body.last_contact_dv = du_particles / dt
-    body.last_contact_dt = np.array([dt])
+    link.last_contact_ids = part if ids is None else ids[part]
+    link.last_contact_dv = du_particles / dt
+    link.last_contact_dt = np.array([dt])
     u0 = body.state.u
     body.state = wilson.finish(body.state, dt, du_structure)
     # the last check saw the final configuration, unless equilibrium iterations moved it
     if wilson.iterations:
-        body.left_inside = particles_inside(body, pos, radius, near)
+        link.left_inside = particles_inside(body, pos, radius, near)
     else:
-        body.left_inside = near[inside]
+        link.left_inside = near[inside]
     du = body.state.u - u0
     # work of loads linear over the step (trapezoid): the contact's from the carried load
     # at t to the new one at t + dt, half the 2m/dt^2 force (impulse F dt / 4 in this
@@ -120,16 +123,16 @@ def advance_coupled(
     new_load = 0.5 * structure_load
     body.work[0] += 0.5 * float((carried + new_load) @ du) + float(fluid @ du)
     body.work[1] += 0.5 * float((load_now + load_next) @ du)
-    body.contact_carried = new_load
+    link.contact_carried = new_load
     # the impulse on the solid is minus the particles' (m du_p / dt each)
-    body.impulse_window[:2] -= (mass[part] / dt) @ du_particles if len(part) else 0.0
-    body.impulse_window[:2] -= settled
-    body.impulse_window[:2] += body.fluid_force * dt
-    body.impulse_window[2] += dt
+    link.impulse_window[:2] -= (mass[part] / dt) @ du_particles if len(part) else 0.0
+    link.impulse_window[:2] -= settled
+    link.impulse_window[:2] += link.fluid_force * dt
+    link.impulse_window[2] += dt
     return len(part)
 
 
-def settle_last_contact(body, dt, ids, vel, mass, acc, kick):
+def settle_last_contact(link, dt, ids, vel, mass, acc, kick):
     """The last step's invaders were each given m du/dt_last; the solid takes half of that
     over the last step and, as the hat falls over this one, dt/dt_last of the other
     half. Where the steps differ (a step shortened to land on an output time, a CFL
@@ -137,8 +140,8 @@ def settle_last_contact(body, dt, ids, vel, mass, acc, kick):
     what the solid took: -du/dt_last (1 - dt/dt_last) / 2, along its own contact
     correction. `ids`: the particles' identities now (None: the indices have not
     changed since the last step). Returns the momentum (x, y) given to them."""
-    last_ids, last_dv = body.last_contact_ids, body.last_contact_dv
-    dt_last = float(body.last_contact_dt[0])
+    last_ids, last_dv = link.last_contact_ids, link.last_contact_dv
+    dt_last = float(link.last_contact_dt[0])
     if len(last_ids) == 0 or dt == dt_last:
         return np.zeros(2)
     if ids is None:
@@ -223,13 +226,14 @@ def reference_passes(
 
 
 def touch_rigid(
-    body, dt, pos, vel, mass, radius, no_slip=False, near=None, acc=None, kick=None, gap=0.0
-):
+    body, link, dt, pos, vel, mass, radius, no_slip=False, near=None, acc=None, kick=None,
+    gap=0.0,
+):  # fmt: skip
     """Contact with an immobile solid (every node clamped): with no structural unknowns
     the constraint rows decouple and each invader is moved along its normal onto the
     surface (the same aim as above), its half-step velocity by that over dt; with
-    `no_slip` its tangential velocity is also brought to rest. `near`, `acc`, `kick`,
-    `gap`: as in advance_coupled."""
+    `no_slip` its tangential velocity is also brought to rest. `link`, `near`, `acc`,
+    `kick`, `gap`: as in advance_coupled."""
     if near is None:
         near = particles_near(body, pos, 2.0 * radius)
     faces = body.faces
@@ -243,10 +247,10 @@ def touch_rigid(
         tangent = np.column_stack([-normal[:, 1], normal[:, 0]])
         du -= dt * tangent * np.einsum("ij,ij->i", tangent, vel[part])[:, None]
     apply_corrections(pos, vel, acc, part, du, dt, kick)
-    body.left_inside = particles_inside(body, pos, radius, near)
-    body.impulse_window[:2] -= (mass[part] / dt) @ du
-    body.impulse_window[:2] += body.fluid_force * dt
-    body.impulse_window[2] += dt
+    link.left_inside = particles_inside(body, pos, radius, near)
+    link.impulse_window[:2] -= (mass[part] / dt) @ du
+    link.impulse_window[:2] += link.fluid_force * dt
+    link.impulse_window[2] += dt
     return len(part)
 
 

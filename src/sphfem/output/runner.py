@@ -7,7 +7,6 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from sphfem.fluid.eos import tait_pressure
 from sphfem.output import faults
 from sphfem.output.checkpoint import read_checkpoint, write_checkpoint
 from sphfem.output.rundir import prepare, write_status
@@ -110,9 +109,7 @@ class Outputs:
                 **{k: arrays[k] for k in state.ARRAYS},
                 **{k: scalars[k].item() for k in state.SCALARS if k in scalars},
             )
-            sim.energy0 = float(scalars["energy0"])
-            for body in sim.solids:
-                body.restore(arrays, state.t)
+            sim.restore(arrays, scalars, state.t)
             self.next_series, self.next_snap, self.next_ckpt = (
                 float(scalars["next_series"]),
                 float(scalars["next_snap"]),
@@ -129,7 +126,7 @@ class Outputs:
                 if self.resume
                 else 8192
                 + sum(getattr(state, k).nbytes for k in state.ARRAYS)
-                + sum(a.nbytes for b in sim.solids for a in b.arrays().values())
+                + sum(a.nbytes for a in sim.checkpoint_arrays().values())
             )
         if self.folder is not None and self.snap_dt > 0:
             self.snapshots = Snapshots(self.folder / "snapshots")
@@ -170,6 +167,7 @@ class Outputs:
             with self.writing("series", state):
                 self.series.append(row)
                 self.report_progress(state)
+            self.sim.row_written()
             self.next_series = self._advance(t, self.next_series, self.series_dt)
         if self.snapshots is not None and self._due(t, self.next_snap, final):
             with self.writing("snapshot", state, self.snapshot_bytes(state)):
@@ -179,26 +177,11 @@ class Outputs:
     def write_snapshot(self, state, vel_n, rho_n):
         """The solids' and the particles' snapshot at the state's time."""
         t = state.t
-        for body, snaps in zip(self.sim.solids, self.solid_snapshots, strict=True):
-            snaps.write(
-                t,
-                body.positions(),
-                {"displacement": body.displacement()},
-                cells=("quad", body.mesh.elements),
-            )
-        if self.sim.scheme is None:
-            return
-        p = self.sim.scheme.p
-        self.snapshots.write(
-            t,
-            state.pos,
-            {
-                "velocity": vel_n,
-                "density": rho_n,
-                "pressure": tait_pressure(rho_n, p.rho0, p.c0),
-                "id": state.ids,
-            },
-        )
+        particles, solids = self.sim.snapshot(state, vel_n, rho_n)
+        for (points, fields, cells), snaps in zip(solids, self.solid_snapshots, strict=True):
+            snaps.write(t, points, fields, cells=cells)
+        if particles is not None:
+            self.snapshots.write(t, *particles)
 
     def report_progress(self, state, every=PROGRESS_EVERY):
         """status.json's simulated time, at most every `every` wall seconds, for a
@@ -229,15 +212,13 @@ class Outputs:
 
     def checkpoint(self, state):
         scalars = {k: getattr(state, k) for k in state.SCALARS}
+        scalars |= self.sim.checkpoint_scalars()
         scalars |= {
-            "energy0": self.sim.energy0 if self.sim.energy0 is not None else 0.0,
             "next_series": self.next_series,
             "next_snap": self.next_snap,
             "next_ckpt": self.next_ckpt,
         }
-        arrays = {k: getattr(state, k) for k in state.ARRAYS}
-        for body in self.sim.solids:
-            arrays |= body.arrays()
+        arrays = {k: getattr(state, k) for k in state.ARRAYS} | self.sim.checkpoint_arrays()
         write_checkpoint(self.folder / "checkpoint.h5", arrays, scalars)
         write_status(self.folder, state="running", t=state.t, step=state.step)
 

@@ -65,31 +65,10 @@ class SolidBody:
         )
         self.state: SolidState | None = None
         self._shape_of, self._shape = None, None  # (u the shape is of, (displacement, x))
-        self.invaders = 0  # contact diagnostics of the last step (coupled runs)
-        # particles left inside after the last step's contact, or gone through the solid
-        # in it (indices into the fluid arrays of that step): must stay empty
-        self.left_inside = np.zeros(0, dtype=np.int64)
-        self.went_through = np.zeros(0, dtype=np.int64)
-        # the water's force through wall particles (coupling method wall_particles), at t
-        self.fluid_load = np.zeros(self.structure.n_free)
-        self.fluid_force = np.zeros(2)
-        self.walls = None
-        # contact impulse (x, y) on the solid and the time it was gathered over, since the
-        # last series row: the per-step contact force is impulsive (a few invaders, on and
-        # off), its mean over a row's interval is what the structure feels
-        self.impulse_window = np.zeros(3)
-        # the contact load at t, which falls to 0 over the next step (free dofs; see
-        # coupling.step)
-        self.contact_carried = np.zeros(self.structure.n_free)
-        # the last coupled step's invaders (identities), their velocity corrections and
-        # the step's length: settled in the next step (coupling.step.settle_last_contact)
-        self.last_contact_ids = np.zeros(0, dtype=np.int64)
-        self.last_contact_dv = np.zeros((0, 2))
-        self.last_contact_dt = np.zeros(1)
         # cumulative work on the solid: by the contact, by its loads (gravity, frame
         # forces, case loads); with its kinetic + strain energy the energy ledger closes
         self.work = np.zeros(2)  # (contact work, load work) [J/m]
-        self.energy0 = None  # kinetic + strain less work, at the first row
+        self.energy0 = None  # kinetic + strain less work, at the start
         # the segments water can touch: all, less those lying on the tank's walls
         self.contact_faces = (
             np.arange(len(mesh.boundary)) if tank is None else faces_off_the_walls(mesh, tank)
@@ -132,6 +111,7 @@ class SolidBody:
 
     def start(self, motion, kin, gravity):
         self.state = self.integrator.initial_state(self.body_load(motion, kin, gravity))
+        self.energy0 = self.energy() - self.work.sum()
 
     def advance(self, motion, kin_now, kin_next, gravity, dt):
         r_now = self.body_load(motion, kin_now, gravity)
@@ -169,17 +149,9 @@ class SolidBody:
         kinetic = s.kinetic_energy(st.v)
         strain = s.strain_energy(u.ravel(), st.modes)
         row[f"{self.name}_kinetic"] = kinetic
-        row[f"{self.name}_invaders"] = self.invaders
-        row[f"{self.name}_through"] = len(self.left_inside) + len(self.went_through)
-        jx, jy, elapsed = self.impulse_window
-        row[f"{self.name}_contact_fx"] = jx / elapsed if elapsed > 0 else 0.0
-        row[f"{self.name}_contact_fy"] = jy / elapsed if elapsed > 0 else 0.0
-        self.impulse_window[:] = 0.0
         row[f"{self.name}_strain"] = strain
         row[f"{self.name}_contact_work"] = self.work[0]
         row[f"{self.name}_load_work"] = self.work[1]
-        if self.energy0 is None:
-            self.energy0 = kinetic + strain - self.work.sum()
         # what the solid took in as work and does not hold: Wilson-theta's numerical
         # damping of its high modes, the frequencies an impulsive contact excites
         row[f"{self.name}_dissipated"] = self.work.sum() - (kinetic + strain - self.energy0)
@@ -191,10 +163,6 @@ class SolidBody:
             cols[f"{self.name}_ux_{name}"] = "m"
             cols[f"{self.name}_uy_{name}"] = "m"
         cols[f"{self.name}_kinetic"] = "J/m"
-        cols[f"{self.name}_invaders"] = ""
-        cols[f"{self.name}_through"] = ""  # inside or through it after a step: always 0
-        cols[f"{self.name}_contact_fx"] = "N/m"  # mean over the row's interval
-        cols[f"{self.name}_contact_fy"] = "N/m"
         cols[f"{self.name}_strain"] = "J/m"
         cols[f"{self.name}_contact_work"] = "J/m"
         cols[f"{self.name}_load_work"] = "J/m"
@@ -202,19 +170,7 @@ class SolidBody:
         return cols
 
     ARRAYS = ("u", "v", "a", "modes")
-    LEDGERS = (
-        "contact_carried",
-        "last_contact_ids",
-        "last_contact_dv",
-        "last_contact_dt",
-        "impulse_window",
-        "work",
-    )
-
-    def contact_owed(self) -> np.ndarray:
-        """The contact impulse the solid is still owed for the last step's contact (free
-        dofs): the falling half of its hat load, as if the next step were as long."""
-        return 0.5 * self.contact_carried * float(self.last_contact_dt[0])
+    LEDGERS = ("work",)
 
     def energy(self) -> float:
         """Kinetic + strain energy [J/m]."""
@@ -225,8 +181,6 @@ class SolidBody:
     def arrays(self) -> dict[str, np.ndarray]:
         out = {f"{self.name}/{k}": getattr(self.state, k) for k in self.ARRAYS}
         out[f"{self.name}/energy0"] = np.array([self.energy0 or 0.0])
-        # the last step's invader count: the series row at the checkpoint's time reports it
-        out[f"{self.name}/invaders"] = np.array([self.invaders])
         return out | {f"{self.name}/{k}": getattr(self, k) for k in self.LEDGERS}
 
     def restore(self, arrays, t):
@@ -235,5 +189,3 @@ class SolidBody:
             if f"{self.name}/{k}" in arrays:  # absent from older checkpoints
                 setattr(self, k, np.array(arrays[f"{self.name}/{k}"]))
         self.energy0 = float(arrays[f"{self.name}/energy0"][0])
-        if f"{self.name}/invaders" in arrays:  # absent from older checkpoints
-            self.invaders = int(arrays[f"{self.name}/invaders"][0])
