@@ -6,7 +6,7 @@ and the array functions below loop over them.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 
 GAMMA = 7.0
 
@@ -36,50 +36,26 @@ def sound_of(rho, rho0, c0):
     return c0 * x * x * x
 
 
-@njit(cache=True)
-def _pressures(rho, rho0, b):
-    out = np.empty_like(rho)
-    for k in range(rho.size):
-        out.flat[k] = pressure_of(rho.flat[k], rho0, b)
-    return out
-
-
-@njit(cache=True)
-def _densities(p, rho0, b):
-    out = np.empty_like(p)
-    for k in range(p.size):
-        out.flat[k] = density_of(p.flat[k], rho0, b)
-    return out
-
-
-@njit(cache=True)
-def _sounds(rho, rho0, c0):
-    out = np.empty_like(rho)
-    for k in range(rho.size):
-        out.flat[k] = sound_of(rho.flat[k], rho0, c0)
-    return out
-
-
-def _elementwise(loop, a, *constants):
-    """loop over the values of a (an array or a number), shaped as a (a number for one)."""
-    a = np.asarray(a, dtype=float)
-    out = loop(np.ascontiguousarray(a.reshape(-1)), *(float(c) for c in constants))
-    return out.reshape(a.shape)[()]
+# the same formulas over arrays (or numbers), as NumPy ufuncs
+SIGNATURE = ["float64(float64, float64, float64)"]
+_pressures = vectorize(SIGNATURE, cache=True)(lambda rho, rho0, b: pressure_of(rho, rho0, b))
+_densities = vectorize(SIGNATURE, cache=True)(lambda p, rho0, b: density_of(p, rho0, b))
+_sounds = vectorize(SIGNATURE, cache=True)(lambda rho, rho0, c0: sound_of(rho, rho0, c0))
 
 
 def tait_pressure(rho, rho0, c0):
     """P(rho) of densities."""
-    return _elementwise(_pressures, rho, rho0, tait_b(rho0, c0))
+    return _pressures(rho, rho0, tait_b(rho0, c0))
 
 
 def density_from_pressure(p, rho0, c0):
     """rho(P) of pressures."""
-    return _elementwise(_densities, p, rho0, tait_b(rho0, c0))
+    return _densities(p, rho0, tait_b(rho0, c0))
 
 
 def sound_speed(rho, rho0, c0):
     """c(rho) of densities."""
-    return _elementwise(_sounds, rho, rho0, c0)
+    return _sounds(rho, rho0, c0)
 
 
 def compressive_energy(rho, mass, rho0, c0):
