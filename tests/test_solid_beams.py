@@ -61,6 +61,24 @@ def test_cantilever_tip_load_matches_beam_theory():
     assert abs(ux / theory - 1) < 0.02
 
 
+def test_the_plain_quadrilateral_locks_in_bending_by_the_expected_amount():
+    """The baffle at 4 x 50 under a small tip load: the plain bilinear quadrilateral
+    (`element = "q4"`, the paper's likely element) gives 0.895 of Timoshenko's
+    deflection (shear coefficient 5/6), the one with incompatible modes 0.997 (the
+    figures of the reference's method notes, each held to 0.002; measured 0.8950 and
+    0.9967): the plain element locks, the default does not."""
+    p = 1e-3 * 3 * D / L**2
+    shear = E / (2 * (1 + NU)) * 5 / 6 * T
+    timoshenko = p * L**3 / (3 * D) + p * L / shear
+    for element, expected in (("q4", 0.895), ("q4i", 0.997)):
+        mesh = plate_mesh((0.15, 0.0), L, T, 50, 4)
+        s = Structure(mesh, Material(E, NU, RHO), mesh.edge_nodes("start"), element=element)
+        u, _ = static_solve(s, tip_load(mesh, s, p))
+        ux, _ = tip_displacement(mesh, s, u)
+        print(f"{element}: {ux / timoshenko:.4f} of Timoshenko's deflection")
+        assert abs(ux / timoshenko - expected) < 0.002
+
+
 def test_cantilever_uniform_load_matches_beam_theory():
     mesh, s = baffle()
     q = 1e-3 * 8 * D / L**3

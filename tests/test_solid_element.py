@@ -26,22 +26,24 @@ def distorted_patch():
     return PlateMesh(nodes, elements, boundary, 2, 2, np.array([1.0, 0]), np.array([0, 1.0]))
 
 
+@pytest.mark.parametrize("element", ["q4i", "q4"])
 @pytest.mark.parametrize("plane", ["strain", "stress"])
-def test_patch_test_constant_strain_on_a_distorted_mesh(plane):
+def test_patch_test_constant_strain_on_a_distorted_mesh(plane, element):
     """A linear field u = A X on all nodes is an equilibrium state: the interior node
     (the only free one) carries no out-of-balance force, and the incompatible modes
-    of a homogeneous deformation stay zero."""
+    of a homogeneous deformation stay zero (with or without them)."""
     mesh = distorted_patch()
     mat = Material(1.0e6, 0.3, 1000.0, plane)
     a = np.array([[1e-3, 4e-4], [-2e-4, 6e-4]])
     boundary_nodes = np.array([0, 1, 2, 3, 5, 6, 7, 8])
-    s = Structure(mesh, mat, fixed_nodes=boundary_nodes)
+    s = Structure(mesh, mat, fixed_nodes=boundary_nodes, element=element)
     u_exact = (mesh.nodes @ a.T).ravel()
     modes = s.new_modes()
     for _ in range(5):  # the modes of a homogeneous field are zero; check they stay so
         s.tangent_and_force(u_exact, modes)
         s.update_modes(np.zeros_like(u_exact), modes)
-    assert np.abs(modes).max() < 1e-14
+    assert modes.shape == (4, 4 if element == "q4i" else 0)
+    assert np.abs(modes).max(initial=0.0) < 1e-14
     # the interior node (4) carries no out-of-balance force under the linear field
     _, f_int = s.tangent_and_force(u_exact, modes)
     free_dofs = s.asm.free
@@ -180,8 +182,9 @@ def test_element_loop_gives_the_same_bits_for_any_number_of_blocks():
     """The element loop cuts the elements into one block per thread; each element's
     condensed tangent, force and recovery data must not depend on the blocks (the
     results are the same for any thread count)."""
-    from sphfem.solid.element import element_system
+    from sphfem.solid.element import KERNELS
 
+    element_system = KERNELS[2][0]
     mesh = plate_mesh((0.0, 0.0), 0.08, 0.003, 13, 3, direction=(0.3, 1.0))
     s = Structure(mesh, STEEL, fixed_nodes=mesh.edge_nodes("start"))
     rng = np.random.default_rng(7)

@@ -42,6 +42,10 @@ RUNS = {
         "headline_baffle.toml",
         ["end_time=0.03", "resolution.spacing=0.005", 'scheme.shifting="none"'],
     ),
+    "baffle_plain_q4": (
+        "headline_baffle.toml",
+        ["end_time=0.03", "resolution.spacing=0.005", 'solids.0.element="q4"'],
+    ),
     "hydrostatic_plate": ("hydrostatic_plate.toml", ["end_time=0.05"]),
     "antoci_gate": ("antoci_gate.toml", ["end_time=0.01", "resolution.spacing=0.005"]),
     "rolling_tank": ("rolling_tank.toml", ["end_time=0.05", "resolution.spacing=0.006"]),

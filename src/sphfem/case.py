@@ -263,6 +263,12 @@ class Solid(Strict):
     elements_through: Annotated[int, Field(ge=1, le=100)] = Field(
         4, description="quadrilaterals through the thickness"
     )
+    element: Literal["q4i", "q4"] = Field(
+        "q4i",
+        description="q4i: four-node quadrilateral with Wilson's incompatible modes, free of "
+        "locking in bending; q4: the plain bilinear quadrilateral (the paper's), which locks "
+        "in bending with few elements through a thin solid (docs/method.md, the solid)",
+    )
     clamp: Literal["start", "end", "both", "none", "all"] = Field(
         "start",
         description="clamped edge(s): start (a cantilever baffle), both (a plate), none (free); "

@@ -427,7 +427,11 @@ class Simulation:
         """What a snapshot shows at t_n: the particles (positions, fields; None without
         water) and each solid (nodal positions, fields, cells)."""
         solids = [
-            (b.positions(), {"displacement": b.displacement()}, ("quad", b.mesh.elements))
+            (
+                b.positions(),
+                {"displacement": b.displacement()},
+                (b.structure.element.vtk_cell, b.mesh.elements),
+            )
             for b in self.solids
         ]
         if self.scheme is None:

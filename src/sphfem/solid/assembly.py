@@ -49,11 +49,12 @@ class Assembler:
         self.free = np.nonzero(~fixed)[0]
         self.free_index = -np.ones(self.n_dof, dtype=np.int64)
         self.free_index[self.free] = np.arange(len(self.free))
-        # element dofs (n_el, 8): node a -> (2a, 2a + 1)
-        self.edofs = np.stack([2 * elements, 2 * elements + 1], axis=-1).reshape(len(elements), 8)
-        fe = self.free_index[self.edofs]  # (n_el, 8)
-        rows = np.repeat(fe[:, :, None], 8, axis=2)
-        cols = np.repeat(fe[:, None, :], 8, axis=1)
+        # element dofs (n_el, nd), nd = 2 nodes per element: node a -> (2a, 2a + 1)
+        nd = 2 * elements.shape[1]
+        self.edofs = np.stack([2 * elements, 2 * elements + 1], axis=-1).reshape(len(elements), nd)
+        fe = self.free_index[self.edofs]  # (n_el, nd)
+        rows = np.repeat(fe[:, :, None], nd, axis=2)
+        cols = np.repeat(fe[:, None, :], nd, axis=1)
         keep = (rows >= 0) & (cols >= 0)
         n = len(self.free)
         pattern = sp.csr_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
@@ -90,7 +91,7 @@ class Assembler:
         return out
 
     def matrix_data(self, ke: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """CSR data of sum_e ke[e] over the free dofs (ke: (n_el, 8, 8))."""
+        """CSR data of sum_e ke[e] over the free dofs (ke: (n_el, nd, nd))."""
         if out is None:
             out = np.empty(len(self.indices))
         _scatter_matrix(self.slots, ke, out)
@@ -100,7 +101,7 @@ class Assembler:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n_free, self.n_free))
 
     def vector(self, fe: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Free-dof vector sum_e fe[e] (fe: (n_el, 8))."""
+        """Free-dof vector sum_e fe[e] (fe: (n_el, nd))."""
         if out is None:
             out = np.empty(self.n_free)
         _scatter_vector(self.edofs, self.free_index, fe, out)

@@ -51,6 +51,7 @@ class SolidBody:
             np.unique(np.concatenate(clamped)),
             damping=spec.damping,
             lumped_mass=spec.lumped_mass,
+            element=spec.element,
         )
         self.integrator = WilsonTheta(self.structure, solver.theta, solver.iterations)
         self.point_nodes = {

@@ -1,4 +1,5 @@
-"""Four-node quadrilateral, total Lagrangian, St Venant-Kirchhoff, with incompatible modes.
+"""Four-node quadrilateral, total Lagrangian, St Venant-Kirchhoff, with incompatible modes
+(`Q4I`, the default) or without (`Q4`, the plain bilinear element).
 
 Full 2 x 2 integration of a bilinear quadrilateral locks in bending. The
 remedy here is Wilson's incompatible modes in Taylor's form, extended to
@@ -18,9 +19,37 @@ With F = I + H, E = (F^T F - I)/2, S = D E (Voigt; D plane strain or stress):
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
+
+
+class ElementType(NamedTuple):
+    """An element type as the assembler, the model and the outputs read it. The kernels
+    below serve the four-node quadrilaterals with 2 x 2 Gauss points, with or without
+    incompatible modes; they size their loops from the arrays the model gives them."""
+
+    name: str
+    nodes: int  # per element
+    modes: int  # incompatible-mode vectors, 2 internal dofs each, condensed out
+    gauss: int  # quadrature points
+    vtk_cell: str  # the cell type of the outputs (meshio's name)
+
+    @property
+    def dofs(self) -> int:
+        return 2 * self.nodes
+
+    @property
+    def internal_dofs(self) -> int:
+        return 2 * self.modes
+
+
+# Wilson's incompatible modes in Taylor's form (the default: no locking in bending)
+Q4I = ElementType("q4i", nodes=4, modes=2, gauss=4, vtk_cell="quad")
+# the plain bilinear quadrilateral (the paper's), which locks in bending when thin
+Q4 = ElementType("q4", nodes=4, modes=0, gauss=4, vtk_cell="quad")
+ELEMENT_TYPES = {e.name: e for e in (Q4I, Q4)}
 
 GAUSS = 1.0 / math.sqrt(3.0)
 XI = np.array([[-GAUSS, -GAUSS], [GAUSS, -GAUSS], [GAUSS, GAUSS], [-GAUSS, GAUSS]])
@@ -43,12 +72,12 @@ def elasticity_matrix(young, poisson, plane="strain"):
 
 
 @njit(cache=True)
-def reference_gradients(nodes, elements):
-    """Per element and Gauss point: gradients of the 4 shape functions and the 2
-    incompatible modes w.r.t. X (n_el, 4, 6, 2), weights w j (n_el, 4) and the
-    shape function values (4, 4)."""
+def reference_gradients(nodes, elements, n_modes=2):
+    """Per element and Gauss point: gradients of the 4 shape functions and of the
+    n_modes (2, or 0 for the plain element) incompatible modes w.r.t. X
+    (n_el, 4, 4 + n_modes, 2), weights w j (n_el, 4) and the shape function values (4, 4)."""
     n_el = elements.shape[0]
-    grads = np.zeros((n_el, 4, 6, 2))
+    grads = np.zeros((n_el, 4, 4 + n_modes, 2))
     wdet = np.zeros((n_el, 4))
     nval = np.zeros((4, 4))
     for g in range(4):
@@ -87,33 +116,12 @@ def reference_gradients(nodes, elements):
                 for i in range(2):
                     grads[e, g, a, i] = invt[i, 0] * dn[a, 0] + invt[i, 1] * dn[a, 1]
             scale = det0 / det
-            for i in range(2):
-                grads[e, g, 4, i] = scale * inv0t[i, 0] * (-2.0 * xi)
-                grads[e, g, 5, i] = scale * inv0t[i, 1] * (-2.0 * eta)
+            if n_modes == 2:
+                for i in range(2):
+                    grads[e, g, 4, i] = scale * inv0t[i, 0] * (-2.0 * xi)
+                    grads[e, g, 5, i] = scale * inv0t[i, 1] * (-2.0 * eta)
             wdet[e, g] = det  # Gauss weights are 1
     return grads, wdet, nval
-
-
-@njit(cache=True, inline="always")
-def _displacement_gradient(e, g, elements, disp, alpha, grads):
-    """H = du/dX at Gauss point g of element e: 4 nodes plus the 2 incompatible modes."""
-    h00 = 0.0
-    h01 = 0.0
-    h10 = 0.0
-    h11 = 0.0
-    for a in range(6):
-        if a < 4:
-            ux = disp[2 * elements[e, a]]
-            uy = disp[2 * elements[e, a] + 1]
-        else:
-            ux = alpha[e, 2 * (a - 4)]
-            uy = alpha[e, 2 * (a - 4) + 1]
-        g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
-        h00 += ux * g1
-        h01 += ux * g2
-        h10 += uy * g1
-        h11 += uy * g2
-    return h00, h01, h10, h11
 
 
 @njit(cache=True, inline="always")
@@ -125,142 +133,6 @@ def _green_strain(h00, h01, h10, h11):
         h11 + 0.5 * (h01 * h01 + h11 * h11),
         h01 + h10 + h00 * h01 + h10 * h11,
     )
-
-
-@njit(cache=True, inline="always", fastmath=True)
-def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
-    """12 x 12 tangent and 12 internal force of element e (dofs: 4 nodes, then 2 modes).
-
-    ke, fe, b (3 x 12) are work arrays owned by the element: no allocation here.
-    """
-    d00, d01, d11, d22 = dmat[0, 0], dmat[0, 1], dmat[1, 1], dmat[2, 2]
-    for p in range(12):
-        fe[p] = 0.0
-        for q in range(12):
-            ke[p, q] = 0.0
-    for g in range(4):
-        h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
-        f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
-        e11, e22, g12 = _green_strain(h00, h01, h10, h11)
-        # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
-        s11 = d00 * e11 + d01 * e22
-        s22 = d01 * e11 + d11 * e22
-        s12 = d22 * g12
-        w = wdet[e, g]
-        for a in range(6):
-            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
-            b[0, 2 * a] = f11 * g1
-            b[0, 2 * a + 1] = f21 * g1
-            b[1, 2 * a] = f12 * g2
-            b[1, 2 * a + 1] = f22 * g2
-            b[2, 2 * a] = f11 * g2 + f12 * g1
-            b[2, 2 * a + 1] = f21 * g2 + f22 * g1
-        for p in range(12):
-            fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
-            db0 = w * (d00 * b[0, p] + d01 * b[1, p])
-            db1 = w * (d01 * b[0, p] + d11 * b[1, p])
-            db2 = w * d22 * b[2, p]
-            for q in range(p, 12):
-                ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
-        for a in range(6):
-            ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
-            sa1 = w * (s11 * ga1 + s12 * ga2)
-            sa2 = w * (s12 * ga1 + s22 * ga2)
-            for c in range(a, 6):
-                kg = sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1]
-                ke[2 * a, 2 * c] += kg
-                ke[2 * a + 1, 2 * c + 1] += kg
-    # symmetric: the loops above filled the upper triangle (q >= p; c >= a)
-    for p in range(12):
-        for q in range(p):
-            ke[p, q] = ke[q, p]
-
-
-@njit(cache=True, inline="always", fastmath=True)
-def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f):
-    """Eliminate the 4 mode dofs of one element by Gaussian elimination (partial pivoting)
-    on the augmented system [Kii | Kic fi] held in aug (4 x 13)."""
-    for r in range(4):
-        for c in range(4):
-            aug[r, c] = ke[8 + r, 8 + c]
-        for c in range(8):
-            aug[r, 4 + c] = ke[8 + r, c]
-        aug[r, 12] = fe[8 + r]
-    for col in range(4):
-        piv = col
-        for r in range(col + 1, 4):
-            if abs(aug[r, col]) > abs(aug[piv, col]):
-                piv = r
-        if piv != col:
-            for c in range(13):
-                tmp = aug[col, c]
-                aug[col, c] = aug[piv, c]
-                aug[piv, c] = tmp
-        inv = 1.0 / aug[col, col]
-        for c in range(col, 13):
-            aug[col, c] *= inv
-        for r in range(4):
-            if r != col:
-                fac = aug[r, col]
-                if fac != 0.0:
-                    for c in range(col, 13):
-                        aug[r, c] -= fac * aug[col, c]
-    # aug[:, 4:12] = Kii^-1 Kic, aug[:, 12] = Kii^-1 fi
-    for p in range(8):
-        acc = 0.0
-        for r in range(4):
-            acc += ke[p, 8 + r] * aug[r, 12]
-        fc[e, p] = fe[p] - acc
-        for q in range(8):
-            acc = 0.0
-            for r in range(4):
-                acc += ke[p, 8 + r] * aug[r, 4 + q]
-            kc[e, p, q] = ke[p, q] - acc
-    for r in range(4):
-        recover_f[e, r] = aug[r, 12]
-        for q in range(8):
-            recover_k[e, r, q] = aug[r, 4 + q]
-
-
-@njit(cache=True, parallel=True, fastmath=True)
-def element_system(
-    elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f, n_threads
-):
-    """Condensed tangents kc (n_el, 8, 8) and internal forces fc (n_el, 8).
-
-    Internal modes are eliminated: kc = Kcc - Kci Kii^-1 Kic, fc = fc - Kci Kii^-1 fi,
-    and recover_k = Kii^-1 Kic (n_el, 4, 8), recover_f = Kii^-1 fi (n_el, 4), so that
-    after a solve d_alpha = -(recover_f + recover_k du_e).
-
-    The elements are cut into one contiguous block per thread (n_threads), each with its own small
-    scratch arrays (12 x 12 tangent, force, B, augmented system), allocated once per
-    block: C-contiguous arrays that stay in cache index faster than views into a shared
-    per-element work array (which took 132 against 95 us a call on a 200-element baffle,
-    1 thread). Each element's result does not depend on the blocks.
-    """
-    n_el = elements.shape[0]
-    n_blocks = max(1, min(n_threads, n_el))
-    for blk in prange(n_blocks):
-        ke = np.empty((12, 12))
-        fe = np.empty(12)
-        b = np.empty((3, 12))
-        aug = np.empty((4, 13))
-        for e in range(blk * n_el // n_blocks, (blk + 1) * n_el // n_blocks):
-            _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b)
-            _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f)
-
-
-@njit(cache=True)
-def update_modes(elements, du, alpha, recover_k, recover_f):
-    """alpha += -(Kii^-1 fi + Kii^-1 Kic du_e) for every element, in place (serial: a
-    few flops per element, less than a parallel launch costs)."""
-    for e in range(elements.shape[0]):
-        for r in range(4):
-            acc = recover_f[e, r]
-            for a in range(4):
-                acc += recover_k[e, r, 2 * a] * du[2 * elements[e, a]]
-                acc += recover_k[e, r, 2 * a + 1] * du[2 * elements[e, a] + 1]
-            alpha[e, r] -= acc
 
 
 @njit(cache=True)
@@ -284,17 +156,189 @@ def element_mass(elements, wdet, nval, density, lumped):
     return me
 
 
-@njit(cache=True)
-def strain_energy(elements, disp, alpha, grads, wdet, dmat):
-    """Stored energy sum_e int (1/2) E : D : E dV (St Venant-Kirchhoff)."""
-    total = 0.0
-    for e in range(elements.shape[0]):
+def element_kernels(n_modes):
+    """The compiled element loops of the quadrilateral with n_modes incompatible-mode
+    vectors (2, or 0 for the plain element): (element_system, update_modes,
+    strain_energy). The element's sizes are constants of each compilation, so that the
+    loops unroll as they would for literal sizes (read from the arrays instead, the
+    element loop took 1.7 times as long)."""
+    NA = 4 + n_modes  # nodes + modes: the columns of the gradients
+    ND = 2 * NA  # the element's dofs before condensation
+    NI = 2 * n_modes  # its internal dofs
+
+    @njit(cache=True, inline="always")
+    def _displacement_gradient(e, g, elements, disp, alpha, grads):
+        """H = du/dX at Gauss point g of element e: its nodes, then its incompatible modes
+        (grads' third axis: nodes + modes)."""
+        h00 = 0.0
+        h01 = 0.0
+        h10 = 0.0
+        h11 = 0.0
+        for a in range(NA):
+            if a < 4:
+                ux = disp[2 * elements[e, a]]
+                uy = disp[2 * elements[e, a] + 1]
+            else:
+                ux = alpha[e, 2 * (a - 4)]
+                uy = alpha[e, 2 * (a - 4) + 1]
+            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            h00 += ux * g1
+            h01 += ux * g2
+            h10 += uy * g1
+            h11 += uy * g2
+        return h00, h01, h10, h11
+
+    @njit(cache=True, inline="always", fastmath=True)
+    def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
+        """Tangent (nd x nd) and internal force (nd) of element e, nd = 2 (nodes + modes):
+        12 for the element with incompatible modes (dofs: 4 nodes, then 2 modes), 8 without.
+
+        ke, fe, b (3 x nd) are work arrays owned by the element: no allocation here.
+        """
+        d00, d01, d11, d22 = dmat[0, 0], dmat[0, 1], dmat[1, 1], dmat[2, 2]
+        for p in range(ND):
+            fe[p] = 0.0
+            for q in range(ND):
+                ke[p, q] = 0.0
         for g in range(4):
             h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
-            ev = _green_strain(h00, h01, h10, h11)
-            w = 0.0
-            for i in range(3):
-                for j in range(3):
-                    w += ev[i] * dmat[i, j] * ev[j]
-            total += 0.5 * w * wdet[e, g]
-    return total
+            f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
+            e11, e22, g12 = _green_strain(h00, h01, h10, h11)
+            # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
+            s11 = d00 * e11 + d01 * e22
+            s22 = d01 * e11 + d11 * e22
+            s12 = d22 * g12
+            w = wdet[e, g]
+            for a in range(NA):
+                g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+                b[0, 2 * a] = f11 * g1
+                b[0, 2 * a + 1] = f21 * g1
+                b[1, 2 * a] = f12 * g2
+                b[1, 2 * a + 1] = f22 * g2
+                b[2, 2 * a] = f11 * g2 + f12 * g1
+                b[2, 2 * a + 1] = f21 * g2 + f22 * g1
+            for p in range(ND):
+                fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
+                db0 = w * (d00 * b[0, p] + d01 * b[1, p])
+                db1 = w * (d01 * b[0, p] + d11 * b[1, p])
+                db2 = w * d22 * b[2, p]
+                for q in range(p, ND):
+                    ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
+            for a in range(NA):
+                ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
+                sa1 = w * (s11 * ga1 + s12 * ga2)
+                sa2 = w * (s12 * ga1 + s22 * ga2)
+                for c in range(a, NA):
+                    kg = sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1]
+                    ke[2 * a, 2 * c] += kg
+                    ke[2 * a + 1, 2 * c + 1] += kg
+        # symmetric: the loops above filled the upper triangle (q >= p; c >= a)
+        for p in range(ND):
+            for q in range(p):
+                ke[p, q] = ke[q, p]
+
+    @njit(cache=True, inline="always", fastmath=True)
+    def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f):
+        """Eliminate the NI mode dofs of one element (the last NI of its 8 + NI) by Gaussian
+        elimination (partial pivoting) on the augmented system [Kii | Kic fi] held in aug
+        (NI x (NI + 9)); with NI = 0, kc and fc are the element's own."""
+        for r in range(NI):
+            for c in range(NI):
+                aug[r, c] = ke[8 + r, 8 + c]
+            for c in range(8):
+                aug[r, NI + c] = ke[8 + r, c]
+            aug[r, NI + 8] = fe[8 + r]
+        for col in range(NI):
+            piv = col
+            for r in range(col + 1, NI):
+                if abs(aug[r, col]) > abs(aug[piv, col]):
+                    piv = r
+            if piv != col:
+                for c in range(NI + 9):
+                    tmp = aug[col, c]
+                    aug[col, c] = aug[piv, c]
+                    aug[piv, c] = tmp
+            inv = 1.0 / aug[col, col]
+            for c in range(col, NI + 9):
+                aug[col, c] *= inv
+            for r in range(NI):
+                if r != col:
+                    fac = aug[r, col]
+                    if fac != 0.0:
+                        for c in range(col, NI + 9):
+                            aug[r, c] -= fac * aug[col, c]
+        # aug[:, NI:NI + 8] = Kii^-1 Kic, aug[:, NI + 8] = Kii^-1 fi
+        for p in range(8):
+            acc = 0.0
+            for r in range(NI):
+                acc += ke[p, 8 + r] * aug[r, NI + 8]
+            fc[e, p] = fe[p] - acc
+            for q in range(8):
+                acc = 0.0
+                for r in range(NI):
+                    acc += ke[p, 8 + r] * aug[r, NI + q]
+                kc[e, p, q] = ke[p, q] - acc
+        for r in range(NI):
+            recover_f[e, r] = aug[r, NI + 8]
+            for q in range(8):
+                recover_k[e, r, q] = aug[r, NI + q]
+
+    @njit(cache=True, parallel=True, fastmath=True)
+    def element_system(
+        elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f, n_threads
+    ):
+        """Condensed tangents kc (n_el, 8, 8) and internal forces fc (n_el, 8).
+
+        Internal modes are eliminated: kc = Kcc - Kci Kii^-1 Kic, fc = fc - Kci Kii^-1 fi,
+        and recover_k = Kii^-1 Kic (n_el, ni, 8), recover_f = Kii^-1 fi (n_el, ni), so that
+        after a solve d_alpha = -(recover_f + recover_k du_e); ni = 4 with the incompatible
+        modes, 0 for the plain element (kc, fc are then its own tangent and force).
+
+        The elements are cut into one contiguous block per thread (n_threads), each with its
+        own small scratch arrays (ND x ND tangent, force, B, augmented system), allocated once per
+        block: C-contiguous arrays that stay in cache index faster than views into a shared
+        per-element work array (which took 132 against 95 us a call on a 200-element baffle,
+        1 thread). Each element's result does not depend on the blocks.
+        """
+        n_el = elements.shape[0]
+        n_blocks = max(1, min(n_threads, n_el))
+        for blk in prange(n_blocks):
+            ke = np.empty((ND, ND))
+            fe = np.empty(ND)
+            b = np.empty((3, ND))
+            aug = np.empty((NI, ND + 1))
+            for e in range(blk * n_el // n_blocks, (blk + 1) * n_el // n_blocks):
+                _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b)
+                _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f)
+
+    @njit(cache=True)
+    def update_modes(elements, du, alpha, recover_k, recover_f):
+        """alpha += -(Kii^-1 fi + Kii^-1 Kic du_e) for every element, in place (serial: a
+        few flops per element, less than a parallel launch costs)."""
+        for e in range(elements.shape[0]):
+            for r in range(NI):
+                acc = recover_f[e, r]
+                for a in range(4):
+                    acc += recover_k[e, r, 2 * a] * du[2 * elements[e, a]]
+                    acc += recover_k[e, r, 2 * a + 1] * du[2 * elements[e, a] + 1]
+                alpha[e, r] -= acc
+
+    @njit(cache=True)
+    def strain_energy(elements, disp, alpha, grads, wdet, dmat):
+        """Stored energy sum_e int (1/2) E : D : E dV (St Venant-Kirchhoff)."""
+        total = 0.0
+        for e in range(elements.shape[0]):
+            for g in range(4):
+                h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
+                ev = _green_strain(h00, h01, h10, h11)
+                w = 0.0
+                for i in range(3):
+                    for j in range(3):
+                        w += ev[i] * dmat[i, j] * ev[j]
+                total += 0.5 * w * wdet[e, g]
+        return total
+
+    return element_system, update_modes, strain_energy
+
+
+KERNELS = {n: element_kernels(n) for n in (0, 2)}

@@ -7,12 +7,13 @@ import numpy as np
 
 from sphfem.solid.assembly import Assembler
 from sphfem.solid.element import (
+    ELEMENT_TYPES,
+    KERNELS,
+    Q4I,
+    ElementType,
     elasticity_matrix,
     element_mass,
-    element_system,
     reference_gradients,
-    strain_energy,
-    update_modes,
 )
 from sphfem.solid.mesh import PlateMesh
 
@@ -29,17 +30,25 @@ class Structure:
     """Total-Lagrangian model of one meshed body; dofs (2 per node) x then y."""
 
     def __init__(
-        self, mesh: PlateMesh, material: Material, fixed_nodes, damping=0.0, lumped_mass=False
+        self,
+        mesh: PlateMesh,
+        material: Material,
+        fixed_nodes,
+        damping=0.0,
+        lumped_mass=False,
+        element: ElementType | str = Q4I,
     ):
         self.mesh, self.material, self.damping = mesh, material, float(damping)
+        self.element = el = ELEMENT_TYPES[element] if isinstance(element, str) else element
+        self._system, self._update_modes, self._strain_energy = KERNELS[el.modes]
         self.fixed_nodes = np.asarray(fixed_nodes, dtype=np.int64)
         fixed_dofs = np.concatenate([2 * self.fixed_nodes, 2 * self.fixed_nodes + 1])
         self.asm = Assembler(mesh.elements, len(mesh.nodes), fixed_dofs)
         self.dmat = elasticity_matrix(material.young, material.poisson, material.plane)
-        self.grads, self.wdet, self.nval = reference_gradients(mesh.nodes, mesh.elements)
-        n_el = len(mesh.elements)
+        self.grads, self.wdet, self.nval = reference_gradients(mesh.nodes, mesh.elements, el.modes)
+        n_el, nd, ni = len(mesh.elements), el.dofs, el.internal_dofs
         me = element_mass(mesh.elements, self.wdet, self.nval, material.density, lumped_mass)
-        me2 = np.zeros((n_el, 8, 8))  # both components
+        me2 = np.zeros((n_el, nd, nd))  # both components
         me2[:, 0::2, 0::2] = me
         me2[:, 1::2, 1::2] = me
         self.mass_data = self.asm.matrix_data(me2)
@@ -48,10 +57,10 @@ class Structure:
 
         self._me2 = me2
         # work arrays of the element loop
-        self.kc = np.empty((n_el, 8, 8))
-        self.fc = np.empty((n_el, 8))
-        self.recover_k = np.empty((n_el, 4, 8))
-        self.recover_f = np.empty((n_el, 4))
+        self.kc = np.empty((n_el, nd, nd))
+        self.fc = np.empty((n_el, nd))
+        self.recover_k = np.empty((n_el, ni, nd))
+        self.recover_f = np.empty((n_el, ni))
         self.k_data = np.empty_like(self.mass_data)
         self.f_int = np.empty(self.asm.n_free)
 
@@ -60,8 +69,8 @@ class Structure:
         return self.asm.n_free
 
     def new_modes(self):
-        """Incompatible-mode parameters of an undeformed body, (n_el, 4)."""
-        return np.zeros((len(self.mesh.elements), 4))
+        """Incompatible-mode parameters of an undeformed body, (n_el, internal dofs)."""
+        return np.zeros((len(self.mesh.elements), self.element.internal_dofs))
 
     def tangent_and_force(self, u_full, modes):
         """(K_T CSR data, f_int free vector) at the full displacement u_full; the
@@ -84,18 +93,18 @@ class Structure:
         zero = np.zeros(self.asm.n_dof)
         for _ in range(max_iter):
             self._elements(u_full, modes)
-            update_modes(self.mesh.elements, zero, modes, self.recover_k, self.recover_f)
+            self._update_modes(self.mesh.elements, zero, modes, self.recover_k, self.recover_f)
             if np.abs(self.recover_f).max() < tol:
                 break
 
     def update_modes(self, du_full, modes):
         """Recover the modes after a displacement increment du (linearised at the last
         `tangent_and_force` state)."""
-        update_modes(self.mesh.elements, du_full, modes, self.recover_k, self.recover_f)
+        self._update_modes(self.mesh.elements, du_full, modes, self.recover_k, self.recover_f)
 
     def _elements(self, u_full, modes):
         """Condensed element tangents and forces at (u_full, modes), into self.kc, self.fc."""
-        element_system(
+        self._system(
             self.mesh.elements,
             u_full,
             modes,
@@ -124,7 +133,9 @@ class Structure:
         return self.asm.vector(fe)
 
     def strain_energy(self, u_full, modes):
-        return strain_energy(self.mesh.elements, u_full, modes, self.grads, self.wdet, self.dmat)
+        return self._strain_energy(
+            self.mesh.elements, u_full, modes, self.grads, self.wdet, self.dmat
+        )
 
     def nodal_force(self, node, fx, fy):
         f = np.zeros(self.asm.n_dof)
