@@ -147,8 +147,11 @@ def test_forced_sway_below_resonance_matches_linear_theory(shifting):
     -9.8 %. (An earlier version measured -7.1 %, -7.0 %.) Against the artificial
     viscosity, without shifting: -5.5 % and -6.1 % at alpha = 0.05, but -8.1 % and -3.2 %
     at 0.02 (2026-12-17): alpha explains part of the deficit, and below 0.05 another
-    error, which tells the walls apart, dominates (not yet found). With particle
-    shifting: -2.8 % (left), -4.9 % (right).
+    error, which tells the walls apart, dominates (not yet found). At alpha = 0.2 the
+    deficit falls with dx about in proportion: -7.1 % and -6.0 % at dx = 3.5 mm
+    (2026-12-17). Not the fit: the free first mode, fitted beside the forcing, is
+    0.17 mm and moves the amplitude by 0.1 %. With particle shifting: -2.8 % (left),
+    -4.9 % (right).
     """
     f, A = 0.7, 0.01
     period = 1 / f

@@ -164,12 +164,37 @@ def test_the_series_csv_reads_back_as_the_hdf5_series(tmp_path):
     from sphfem.output.series import read_series
 
     Simulation(tank_case(end_time=0.03, output={"series_interval": 0.01})).run(out=tmp_path / "r")
-    h5 = read_series(tmp_path / "r")
+    with h5py.File(tmp_path / "r" / "series.h5", "r") as f:
+        h5 = {c: f[c][:] for c in f}
     (tmp_path / "r" / "series.h5").unlink()
     csv_ = read_series(tmp_path / "r")
     assert sorted(csv_) == sorted(h5) and len(h5["t"]) == 4
     for c in h5:
         assert np.array_equal(csv_[c], h5[c]), c
+
+
+def test_a_newer_series_csv_is_not_shadowed_by_an_older_hdf5_file(tmp_path):
+    """A run's CSV copied into the folder of an older run (its series.h5 left there, as
+    the study's committed runs are refreshed) reads as the new run, not the old; while a
+    run writes, its HDF5 file is the newer and is read."""
+    import os
+    import shutil
+
+    from sphfem.output.series import read_series
+
+    old, new = tmp_path / "old", tmp_path / "new"
+    Simulation(tank_case(end_time=0.02, output={"series_interval": 0.01})).run(out=old)
+    motion = {"x": {"type": "harmonic", "amplitude": 0.01, "frequency": 1.0}}
+    Simulation(tank_case(end_time=0.02, output={"series_interval": 0.01}, motion=motion)).run(
+        out=new
+    )
+    shutil.copy(new / "series.csv", old / "series.csv")
+    h5_time = (old / "series.h5").stat().st_mtime
+    os.utime(old / "series.csv", (h5_time + 10, h5_time + 10))
+    got = read_series(old)
+    assert np.abs(got["x_tank"]).max() > 0  # the swaying run's, not the resting one's
+    os.utime(old / "series.csv", (h5_time - 10, h5_time - 10))
+    assert np.abs(read_series(old)["x_tank"]).max() == 0  # the HDF5 file is the newer
 
 
 def test_a_run_killed_outright_reads_as_killed_and_resumes_bit_for_bit(case_file, tmp_path):

@@ -81,14 +81,17 @@ class Series:
 
 def read_series(folder: Path) -> dict[str, np.ndarray]:
     """The series a run folder holds, column -> array: FOLDER/series.h5 (also while the
-    run writes it), or the CSV copy where the HDF5 file is not kept (a committed run)."""
+    run writes it), or its CSV copy where that is newer (a closed run writes the copy
+    last, with every digit; a run's CSV copied over an older run's folder must not be
+    shadowed by the HDF5 file left there) or the HDF5 file is not kept (a committed run)."""
     folder = Path(folder)
-    if (folder / "series.h5").exists():
-        with h5py.File(folder / "series.h5", "r", swmr=True) as f:
+    h5, text = folder / "series.h5", folder / "series.csv"
+    if h5.exists() and not (text.exists() and text.stat().st_mtime > h5.stat().st_mtime):
+        with h5py.File(h5, "r", swmr=True) as f:
             # a run stopped half-way through a row has written it to some columns only
             n = min(len(f[c]) for c in f)
             return {c: np.asarray(f[c][:n], dtype=float) for c in f}
-    with open(folder / "series.csv", newline="", encoding="utf-8") as fh:
+    with open(text, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     names = [h.split(" [")[0] for h in rows[0]]
     values = np.array(rows[1:], dtype=float).reshape(-1, len(names))
