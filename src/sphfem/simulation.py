@@ -18,8 +18,10 @@ outputs written so far are flushed.
 """
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -80,6 +82,28 @@ class Result:
     info: dict = field(default_factory=dict)
 
 
+class Column(NamedTuple):
+    """A series column: its name, its unit, and how a row measures it (from RowData)."""
+
+    name: str
+    unit: str
+    value: Callable[["RowData"], float]
+
+
+class RowData(NamedTuple):
+    """What a series row at t_n is measured from."""
+
+    state: FluidState
+    kin: object  # motion.Kinematics
+    fld: object  # solver.ParticleField (None without water)
+    vel_n: np.ndarray
+    rho_n: np.ndarray
+    ledger: tuple = ()  # Simulation.ledger's (kinetic, potential, compressive, energy, work)
+    energy0: float = 0.0
+    pressures: np.ndarray | None = None  # at the pressure probes
+    heights: np.ndarray | None = None  # of the free surface at the surface probes
+
+
 class Simulation:
     """One run of a case. Build it, optionally adjust `state`, then `run()`.
 
@@ -100,6 +124,7 @@ class Simulation:
         self.surface_probes = case.probes.surface_points(case.tank.length)
         self.surface_x = np.array(list(self.surface_probes.values()), dtype=float)
         self.energy0 = None  # the energy ledger's start (`start_ledger`)
+        self.columns = self.declared_columns()
 
     @property
     def scheme(self):
@@ -219,7 +244,7 @@ class Simulation:
 
     def remove_spilled(self, state: FluidState, kin) -> FluidState:
         """The state without the particles above the open tank's rim (y > height), which
-        are counted with their mass and energy (the ledger keeps them: `measure_fluid`)."""
+        are counted with their mass and energy (the energy ledger keeps them: `ledger`)."""
         out = np.nonzero(state.pos[:, 1] > self.case.tank.height)[0]
         if len(out) == 0:
             return state
@@ -274,69 +299,81 @@ class Simulation:
         )
 
     # -- measurements --------------------------------------------------------------
+    def declared_columns(self) -> list[Column]:
+        """The tank's and the water's series columns, each with its unit and how it is
+        measured from a row's `RowData`. The solids and the coupling declare their own
+        (`columns`, `measure`)."""
+        cols = [
+            Column("t", "s", lambda r: r.state.t),
+            Column("dt", "s", lambda r: r.state.dt_prev),  # the step that led to this row
+            Column("step", "", lambda r: r.state.step),
+            Column("x_tank", "m", lambda r: r.kin.x),
+            Column("y_tank", "m", lambda r: r.kin.y),
+            Column("vx_tank", "m/s", lambda r: r.kin.vx),
+            Column("vy_tank", "m/s", lambda r: r.kin.vy),
+            Column("ax_tank", "m/s^2", lambda r: r.kin.ax),
+            Column("ay_tank", "m/s^2", lambda r: r.kin.ay),
+            Column("roll", "rad", lambda r: r.kin.theta),
+            Column("roll_rate", "rad/s", lambda r: r.kin.omega),
+            Column("roll_acc", "rad/s^2", lambda r: r.kin.alpha),
+        ]
+        if self.scheme is None:
+            return cols
+        rho0 = self.case.fluid.density
+        cols += [
+            Column("particles", "", lambda r: len(r.state.mass)),
+            Column("kinetic", "J/m", lambda r: r.ledger[0]),
+            Column("potential", "J/m", lambda r: r.ledger[1]),
+            Column("compressive", "J/m", lambda r: r.ledger[2]),
+            Column("frame_work", "J/m", lambda r: r.state.frame_work),
+            # work done less the energy gained since the start
+            Column("dissipated", "J/m", lambda r: r.ledger[4] - (r.ledger[3] - r.energy0)),
+            Column("max_speed", "m/s", lambda r: max_norm(r.vel_n)),
+            Column("max_density_error", "", lambda r: float(np.max(np.abs(r.rho_n / rho0 - 1.0)))),
+            # far below dx: particles paired up (docs/soft_baffles.md)
+            Column("closest_pair", "m", lambda r: self.scheme.closest_pair(r.fld)),
+            Column("wall_reflections", "", lambda r: r.state.wall_reflections),
+        ]
+        if self.removes_spill:
+            cols += [
+                Column("spilled", "", lambda r: r.state.spilled),
+                Column("spilled_mass", "kg/m", lambda r: r.state.spilled_mass),
+            ]
+        cols += [
+            Column(f"p_{n}", "Pa", lambda r, k=k: r.pressures[k])
+            for k, n in enumerate(self.case.probes.pressure)
+        ]
+        cols += [
+            Column(f"eta_{n}", "m", lambda r, k=k: r.heights[k])
+            for k, n in enumerate(self.surface_probes)
+        ]
+        return cols
+
     def series_columns(self) -> dict[str, str]:
-        cols = {
-            "t": "s",
-            "dt": "s",  # the step that led to this row
-            "step": "",
-            "x_tank": "m",
-            "y_tank": "m",
-            "vx_tank": "m/s",
-            "vy_tank": "m/s",
-            "ax_tank": "m/s^2",
-            "ay_tank": "m/s^2",
-            "roll": "rad",
-            "roll_rate": "rad/s",
-            "roll_acc": "rad/s^2",
-        }
-        if self.scheme is not None:
-            cols |= self.fluid_columns()
+        cols = {c.name: c.unit for c in self.columns}
         for body in self.solids:
             cols |= body.columns()
         return cols | self.coupling.columns()
 
-    def fluid_columns(self) -> dict[str, str]:
-        cols = {
-            "particles": "",
-            "kinetic": "J/m",
-            "potential": "J/m",
-            "compressive": "J/m",
-            "frame_work": "J/m",
-            "dissipated": "J/m",
-            "max_speed": "m/s",
-            "max_density_error": "",
-            "closest_pair": "m",  # far below dx: particles paired up (docs/coupling_plan.md)
-            "wall_reflections": "",
-        }
-        if self.removes_spill:
-            cols |= {"spilled": "", "spilled_mass": "kg/m"}
-        cols |= {f"p_{n}": "Pa" for n in self.case.probes.pressure}
-        cols |= {f"eta_{n}": "m" for n in self.surface_probes}
-        return cols
-
     def measure(self, state, kin, fld, vel_n, rho_n) -> dict[str, float]:
         """The series row at t_n (measuring changes nothing)."""
-        row = {
-            "t": state.t,
-            "dt": state.dt_prev,
-            "step": state.step,
-            "x_tank": kin.x,
-            "y_tank": kin.y,
-            "vx_tank": kin.vx,
-            "vy_tank": kin.vy,
-            "ax_tank": kin.ax,
-            "ay_tank": kin.ay,
-            "roll": kin.theta,
-            "roll_rate": kin.omega,
-            "roll_acc": kin.alpha,
-        }
         solid_rows = [body.measure() for body in self.solids]
+        data = RowData(state, kin, fld, vel_n, rho_n)
         if self.scheme is not None:
             solid_energy = sum(
                 r[f"{b.name}_kinetic"] + r[f"{b.name}_strain"]
                 for b, r in zip(self.solids, solid_rows, strict=True)
             )
-            row |= self.measure_fluid(state, kin, fld, vel_n, rho_n, solid_energy)
+            ledger = self.ledger(state, kin, vel_n, rho_n, solid_energy)
+            # the probes do not see across a solid, as the SPH pairs do not
+            blockers = self.blocking_segments()
+            data = data._replace(
+                ledger=ledger,
+                energy0=ledger[3] - ledger[4] if self.energy0 is None else self.energy0,
+                pressures=self.scheme.pressure(fld, self.pressure_points, blockers),
+                heights=self.scheme.surface(fld, self.surface_x, blockers),
+            )
+        row = {c.name: c.value(data) for c in self.columns}
         for r in solid_rows:
             row |= r
         return row | self.coupling.measure()
@@ -368,36 +405,6 @@ class Simulation:
         solid_energy = sum(b.energy() for b in self.solids)
         *_, energy, work = self.ledger(state, kin, vel_n, rho_n, solid_energy)
         self.energy0 = energy - work
-
-    def measure_fluid(self, state, kin, fld, vel_n, rho_n, solid_energy=0.0) -> dict[str, float]:
-        m, rho0 = state.mass, self.case.fluid.density
-        kinetic, potential, compressive, energy, work = self.ledger(
-            state, kin, vel_n, rho_n, solid_energy
-        )
-        energy0 = energy - work if self.energy0 is None else self.energy0
-        row = {
-            "particles": len(m),
-            "kinetic": kinetic,
-            "potential": potential,
-            "compressive": compressive,
-            "frame_work": state.frame_work,
-            "dissipated": work - (energy - energy0),
-            "max_speed": max_norm(vel_n),
-            "max_density_error": float(np.max(np.abs(rho_n / rho0 - 1.0))),
-            "closest_pair": self.scheme.closest_pair(fld),
-            "wall_reflections": state.wall_reflections,
-        }
-        if self.removes_spill:
-            row |= {"spilled": state.spilled, "spilled_mass": state.spilled_mass}
-        # the probes do not see across a solid, as the SPH pairs do not
-        blockers = self.blocking_segments()
-        pressures = self.scheme.pressure(fld, self.pressure_points, blockers)
-        for name, p in zip(self.case.probes.pressure, pressures, strict=True):
-            row[f"p_{name}"] = p
-        heights = self.scheme.surface(fld, self.surface_x, blockers)
-        for name, e in zip(self.surface_probes, heights, strict=True):
-            row[f"eta_{name}"] = e
-        return row
 
     # -- what the outputs are handed ----------------------------------------------------
     def row_written(self):
