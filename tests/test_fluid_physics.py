@@ -149,9 +149,10 @@ def test_forced_sway_below_resonance_matches_linear_theory(shifting):
     at 0.02 (2026-12-17): alpha explains part of the deficit, and below 0.05 another
     error, which tells the walls apart, dominates (not yet found). At alpha = 0.2 the
     deficit falls with dx, then levels off: -7.1 % and -6.0 % at dx = 3.5 mm, -5.4 % and
-    -6.2 % at 2.5 mm (2026-12-17); about -5 % does not converge with h. Not the fit: the free first mode, fitted beside the forcing, is
-    0.17 mm and moves the amplitude by 0.1 %. With particle shifting: -2.8 % (left),
-    -4.9 % (right).
+    -6.2 % at 2.5 mm (2026-12-17); about -5 % does not converge with h, nor is it
+    compressibility (c0 = 20 m/s: -6.4 % and -7.9 % at 2.5 mm). Not the fit: the free
+    first mode, fitted beside the forcing, is 0.17 mm and moves the amplitude by 0.1 %.
+    With particle shifting: -2.8 % (left), -4.9 % (right).
     """
     f, A = 0.7, 0.01
     period = 1 / f
