@@ -260,13 +260,18 @@ class Simulation:
         keep[out] = False
         return state.reordered(np.nonzero(keep)[0])
 
-    def particle_energy(self, pos, vel, rho, mass, kin) -> float:
-        """Kinetic (relative to the tank) + potential + compressive energy of particles."""
+    def water_energies(self, pos, vel, rho, mass, kin):
+        """(kinetic relative to the tank, potential, compressive) energy of particles."""
         (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
         kinetic = 0.5 * float(np.sum(mass * np.einsum("ij,ij->i", vel, vel)))
         potential = -float(np.sum(mass * (gx * pos[:, 0] + gy * pos[:, 1])))
         rho0, c0 = self.case.fluid.density, self.case.sound_speed
-        return kinetic + potential + compressive_energy(rho, mass, rho0, c0)
+        return kinetic, potential, compressive_energy(rho, mass, rho0, c0)
+
+    def particle_energy(self, pos, vel, rho, mass, kin) -> float:
+        """Kinetic (relative to the tank) + potential + compressive energy of particles."""
+        kinetic, potential, compressive = self.water_energies(pos, vel, rho, mass, kin)
+        return kinetic + potential + compressive
 
     def check(self, state: FluidState):
         L, H = self.case.tank.length, self.case.tank.height
@@ -384,11 +389,9 @@ class Simulation:
         and the solids: the solids' energy is kinetic + strain, their gravity and frame
         forces count as work done on them; water removed over the rim takes its energy
         with it."""
-        m, rho0, c0 = state.mass, self.case.fluid.density, self.case.sound_speed
-        (gx, gy), _ = self.motion.gravity_in_frame(kin, self.case.gravity)
-        kinetic = 0.5 * float(np.sum(m * np.einsum("ij,ij->i", vel_n, vel_n)))
-        potential = -float(np.sum(m * (gx * state.pos[:, 0] + gy * state.pos[:, 1])))
-        compressive = compressive_energy(rho_n, m, rho0, c0)
+        kinetic, potential, compressive = self.water_energies(
+            state.pos, vel_n, rho_n, state.mass, kin
+        )
         energy = kinetic + potential + compressive + solid_energy + state.spilled_energy
         work = state.frame_work + sum(b.work[1] for b in self.solids)
         return kinetic, potential, compressive, energy, work
@@ -397,7 +400,7 @@ class Simulation:
         """The ledgers' start, energy less work at the run's first row, of the whole run
         and of each solid (a resumed run's come from its checkpoint)."""
         for body in self.solids:
-            body.energy0 = body.energy() - body.work.sum()
+            body.start_ledger()
         if self.scheme is None:
             return
         vel_n, rho_n = state.predicted()

@@ -101,7 +101,7 @@ class Uncoupled:
     """No exchange: the solids (if any) advance under their own loads, the water (if any)
     sees none. The coupling of a run with no water or no solid."""
 
-    def __init__(self, options, solids, fluid=None, spacing=0.0, h=0.0):
+    def __init__(self, options, solids, spacing=0.0, h=0.0):
         self.solids = solids
         self.links = []
 
@@ -138,8 +138,8 @@ class ContactCoupling(Uncoupled):
     neighbours across its face, and the contact stops it; the contact impulses, equal and
     opposite, advance the solid (coupling.step)."""
 
-    def __init__(self, options, solids, fluid=None, spacing=0.0, h=0.0):
-        super().__init__(options, solids, fluid, spacing, h)
+    def __init__(self, options, solids, spacing=0.0, h=0.0):
+        super().__init__(options, solids, spacing, h)
         self.no_slip = options.contact == "no_slip"
         self.gap = options.gap * spacing
         self.radius = h
@@ -198,8 +198,8 @@ class WallParticleCoupling(ContactCoupling):
     """The solid seen by SPH as a moving wall of particles (coupling.wall_particles): the
     water's pressure goes onto the FE nodes; the contact stays as the guard."""
 
-    def __init__(self, options, solids, fluid=None, spacing=0.0, h=0.0):
-        super().__init__(options, solids, fluid, spacing, h)
+    def __init__(self, options, solids, spacing=0.0, h=0.0):
+        super().__init__(options, solids, spacing, h)
         self.walls = [
             WallParticles(b.mesh.nodes, b.faces, b.spec.thickness, spacing, h) for b in solids
         ]

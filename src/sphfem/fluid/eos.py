@@ -2,7 +2,7 @@
 with the sound speed c = c0 (rho/rho0)^3 that goes with it.
 
 The scalar functions are the one home of the formulas: the compiled loops inline them,
-and the array functions below loop over them.
+and the array functions below are NumPy ufuncs over them.
 """
 
 import numpy as np

@@ -112,6 +112,10 @@ class SolidBody:
 
     def start(self, motion, kin, gravity):
         self.state = self.integrator.initial_state(self.body_load(motion, kin, gravity))
+        self.start_ledger()
+
+    def start_ledger(self):
+        """The energy ledger's start: kinetic + strain energy less the work done so far."""
         self.energy0 = self.energy() - self.work.sum()
 
     def advance(self, motion, kin_now, kin_next, gravity, dt):
