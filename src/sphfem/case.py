@@ -23,6 +23,11 @@ from pydantic import (
     model_validator,
 )
 
+from sphfem.coupling.methods import COUPLINGS
+
+# the allowed [coupling] method values: the registry's keys
+CouplingMethod = Literal[tuple(COUPLINGS)]
+
 
 class CaseError(ValueError):
     """A case file that cannot be run; the message names the fields."""
@@ -312,10 +317,9 @@ class Solid(Strict):
 class Coupling(Strict):
     """How the water touches the solids (docs/method.md, the coupling)."""
 
-    method: Literal["contact", "wall_particles"] = Field(
+    method: CouplingMethod = Field(
         "contact",
-        description="contact: the paper's coupling, contact alone; wall_particles: the solid's "
-        "faces also carry SPH wall particles (pressure onto the FE nodes), contact as a guard",
+        description="; ".join(f"{name}: {c.summary}" for name, c in COUPLINGS.items()),
     )
     contact: Literal["frictionless", "no_slip"] = Field(
         "frictionless",
@@ -389,15 +393,8 @@ class Case(Strict):
             problems.append(
                 f"resolution.spacing = {dx}: too coarse, allowed 0 < dx <= {min(L, H) / 4}"
             )
-        if (
-            self.scheme.kernel != "cubic_spline"
-            and self.solids
-            and self.coupling.method == "wall_particles"
-        ):
-            problems.append(
-                f'scheme.kernel = "{self.scheme.kernel}": the wall particles\' sums use the '
-                'cubic spline; allowed with coupling.method = "wall_particles": "cubic_spline"'
-            )
+        if self.solids:
+            problems += COUPLINGS[self.coupling.method].case_problems(self)
         for name, (x, y) in self.probes.pressure.items():
             if not (0 <= x <= L and 0 <= y <= H):
                 problems.append(
@@ -426,11 +423,9 @@ class Case(Strict):
         """The particle shifting the run uses: [scheme] shifting, or its default."""
         if self.scheme.shifting is not None:
             return self.scheme.shifting
-        # the contact holds particles on the faces, where they pair up; wall particles
-        # complete the kernel there (and with shifting a column resting on a plate through
-        # them sinks 6.3 mm/s, against 0.65 without: docs/soft_baffles.md)
-        contact = self.solids and self.fluid.blocks and self.coupling.method == "contact"
-        return "delta_plus" if contact else "none"
+        if self.solids and self.fluid.blocks:  # the coupling's (coupling.methods)
+            return COUPLINGS[self.coupling.method].default_shifting
+        return "none"
 
     def warnings(self) -> list[str]:
         """What in a valid case is likely not what its author meant (printed by

@@ -12,7 +12,10 @@ of COUPLINGS; `Uncoupled` where a run has no water or no solid) and calls its ho
 - `columns()` / `measure()`: its series columns (measuring changes nothing), and
   `row_written()`, told when a series row has been written.
 
-A new coupling method is a class here and an entry in COUPLINGS. The state a coupling
+A new coupling method is a class here and an entry in COUPLINGS: the case schema
+(sphfem.case) takes its allowed `[coupling] method` values, their descriptions
+(`summary`), the checks a case must pass with it (`case_problems`) and the particle
+shifting it runs by default (`default_shifting`) from the registry. The state a coupling
 keeps for each solid between steps is a `SolidLink`, not the solid's.
 """
 
@@ -101,6 +104,16 @@ class Uncoupled:
     """No exchange: the solids (if any) advance under their own loads, the water (if any)
     sees none. The coupling of a run with no water or no solid."""
 
+    summary = "no exchange"
+    # the shifting a run with water and solids uses unless [scheme] shifting says otherwise
+    default_shifting = "none"
+
+    @classmethod
+    def case_problems(cls, case) -> list[str]:
+        """What in a case with solids this coupling cannot run, each naming the field and
+        what is allowed (sphfem.case's validator collects them)."""
+        return []
+
     def __init__(self, options, solids, spacing=0.0, h=0.0):
         self.solids = solids
         self.links = []
@@ -137,6 +150,12 @@ class ContactCoupling(Uncoupled):
     """The paper's coupling (docs/method.md section 4): the water near a solid has no
     neighbours across its face, and the contact stops it; the contact impulses, equal and
     opposite, advance the solid (coupling.step)."""
+
+    summary = "the paper's coupling, contact alone"
+    # the contact holds particles on the faces, where they pair up; wall particles
+    # complete the kernel there (and with shifting a column resting on a plate through
+    # them sinks 6.3 mm/s, against 0.65 without: docs/soft_baffles.md)
+    default_shifting = "delta_plus"
 
     def __init__(self, options, solids, spacing=0.0, h=0.0):
         super().__init__(options, solids, spacing, h)
@@ -197,6 +216,21 @@ class ContactCoupling(Uncoupled):
 class WallParticleCoupling(ContactCoupling):
     """The solid seen by SPH as a moving wall of particles (coupling.wall_particles): the
     water's pressure goes onto the FE nodes; the contact stays as the guard."""
+
+    summary = (
+        "the solid's faces also carry SPH wall particles (pressure onto the FE nodes), "
+        "contact as a guard"
+    )
+    default_shifting = "none"
+
+    @classmethod
+    def case_problems(cls, case) -> list[str]:
+        if case.scheme.kernel != "cubic_spline":
+            return [
+                f'scheme.kernel = "{case.scheme.kernel}": the wall particles\' sums use the '
+                'cubic spline; allowed with coupling.method = "wall_particles": "cubic_spline"'
+            ]
+        return []
 
     def __init__(self, options, solids, spacing=0.0, h=0.0):
         super().__init__(options, solids, spacing, h)
