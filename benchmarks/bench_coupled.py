@@ -114,19 +114,27 @@ def developed_once(name, settle, states):
 def timed_solids(sim):
     for body in sim.solids:  # assembly, factorisation, solves and update of Wilson-theta
         w = body.integrator
-        w.prepare, w.finish, w.impulse = map(timed_solid, (w.prepare, w.finish, w.impulse))
+        w.prepare, w.finish, w.known_increment = map(
+            timed_solid, (w.prepare, w.finish, w.known_increment)
+        )
 
 
 def solid_snapshot(sim):
-    return [{k: np.array(v, copy=True) for k, v in b.arrays().items()} for b in sim.solids]
+    """The solids' and the coupling's state (what a checkpoint keeps besides the fluid)."""
+    return {k: np.array(v, copy=True) for k, v in sim.checkpoint_arrays().items()}
+
+
+def restore_solids(sim, arrays, t):
+    for body in sim.solids:
+        body.restore({k: v.copy() for k, v in arrays.items()}, t)
+    sim.coupling.restore({k: v.copy() for k, v in arrays.items()})
 
 
 def time_once(sim, state, solids, steps):
     """Time `steps` steps from the fluid `state` and the solids as `solids` holds them
     (each repeat must start from the same coupled state: a solid left where an earlier
     repeat took it would meet the fluid out of step)."""
-    for body, arrays in zip(sim.solids, solids, strict=True):
-        body.restore({k: v.copy() for k, v in arrays.items()}, state.t)
+    restore_solids(sim, solids, state.t)
     timings = {"fluid": 0.0, "advance": 0.0}
     t0 = time.perf_counter()
     end = run_steps(sim, state, steps, timings)
@@ -182,8 +190,7 @@ def main():
             f"contact_and_rest={100 * (share['advance'] - share['solid']):.0f}%"
         )
     sim, state = runs["headline_baffle"]
-    for body, arrays in zip(sim.solids, snapshots["headline_baffle"], strict=True):
-        body.restore(arrays, state.t)
+    restore_solids(sim, snapshots["headline_baffle"], state.t)
     cost = blocker_cost(sim, state, args.repeats)
     print(f"blocked_pair_tests_ms_per_step={cost:.3f}")
     median = {name: np.median(w) for name, w in walls.items()}
