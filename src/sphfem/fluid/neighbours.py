@@ -70,21 +70,25 @@ def sort_into_cells(pos, x0, y0, cell_size, nx, ny):
     n = pos.shape[0]
     ncell = nx * ny
     cell = np.empty(n, dtype=np.int64)
-    count = np.zeros(ncell + 1, dtype=np.int64)
+    # one array of ncell + 1: the counts, then each cell's end, then (filled from the
+    # back) each cell's start. The grid covers the whole tank, which may hold many more
+    # cells than particles (9 per particle in the dam break's mostly empty tank), and
+    # copies of it cost more than the sort itself: with two copies, 144 ms a step for
+    # 10^6 particles, without them 17 ms (benchmarks/bench_scaling.py)
+    cell_start = np.zeros(ncell + 1, dtype=np.int64)
     for i in range(n):
         cx, cy = cell_of(pos[i, 0], pos[i, 1], x0, y0, cell_size, nx, ny)
         c = cy * nx + cx
         cell[i] = c
-        count[c + 1] += 1
-    for c in range(ncell):
-        count[c + 1] += count[c]
-    cell_start = count.copy()
-    fill = count[:-1].copy()
+        cell_start[c] += 1
+    for c in range(1, ncell):
+        cell_start[c] += cell_start[c - 1]
+    cell_start[ncell] = n
     order = np.empty(n, dtype=np.int64)
-    for i in range(n):
+    for i in range(n - 1, -1, -1):  # from the back, so that each cell keeps index order
         c = cell[i]
-        order[fill[c]] = i
-        fill[c] += 1
+        cell_start[c] -= 1
+        order[cell_start[c]] = i
     return order, cell_start
 
 
