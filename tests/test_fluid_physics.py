@@ -136,48 +136,102 @@ def linear_sway_response(x, amplitude, omega, length, depth, g=G, modes=400):
     return amplitude * omega**2 / g * np.sum(a_n * np.cos(k * x) * wn2 / (wn2 - omega**2))
 
 
+def theory_as_probed(sim, amplitude, omega):
+    """Linear sway theory at the two walls as the run's own surface probe reads it: a
+    field at rest on the run's lattice whose columns are stretched to the theory's
+    elevation (each particle's volume dx times its column's spacing), probed at x = 0
+    and L. The probe's colour function smooths the surface over 2h, and the mirror
+    ghosts fold the wall's slope into a ridge, so it reads the wall's elevation low by
+    an error of order h: 1.7 % at dx = 5 mm, 0.8 % at 2.5 mm."""
+    dx = sim.case.resolution.spacing
+    nx, ny = round(TANK_L / dx), round(WATER_H / dx)
+    x = (np.arange(nx) + 0.5) * dx
+    eta = np.array([linear_sway_response(xi, amplitude, omega, TANK_L, WATER_H) for xi in x])
+    column = (WATER_H + eta) / ny  # each column's vertical spacing
+    pos = np.column_stack(
+        [np.repeat(x, ny), (np.tile(np.arange(ny), nx) + 0.5) * np.repeat(column, ny)]
+    )
+    rho = RHO * dx / np.repeat(column, ny)
+    field = sim.scheme.field(pos, np.zeros_like(pos), rho, np.full(len(pos), RHO * dx * dx))
+    return sim.scheme.surface(field, [0.0, TANK_L]) - WATER_H
+
+
 @pytest.mark.parametrize("shifting", ["none", "delta_plus"])
 def test_forced_sway_below_resonance_matches_linear_theory(shifting):
-    """Sway A = 10 mm at f = 0.7 Hz (0.49 f1), ramped over two periods.
+    """Sway A = 10 mm at f = 0.7 Hz (0.49 f1), ramped over two periods, without XSPH.
 
-    The response at both walls, fitted at the forcing frequency over the last
-    three periods, must match linear theory within 10 % in amplitude and be in
-    phase with it. Theory: 3.74 mm. Measured at dx = 5 mm, c0 = 10 m/s: -9.3 %
-    (left), -8.9 % (right); runs with every particle nudged by +-1e-9 m give -8.6 to
-    -9.8 %. (An earlier version measured -7.1 %, -7.0 %.) Against the artificial
-    viscosity, without shifting: -5.5 % and -6.1 % at alpha = 0.05, but -8.1 % and -3.2 %
-    at 0.02 (2026-12-17): alpha explains part of the deficit, and below 0.05 another
-    error, which tells the walls apart, dominates (not yet found). At alpha = 0.2 the
-    deficit falls with dx, then levels off: -7.1 % and -6.0 % at dx = 3.5 mm, -5.4 % and
-    -6.2 % at 2.5 mm (2026-12-17); about -5 % does not converge with h, nor is it
-    compressibility (c0 = 20 m/s: -6.4 % and -7.9 % at 2.5 mm). Not the fit: the free
-    first mode, fitted beside the forcing, is 0.17 mm and moves the amplitude by 0.1 %.
-    With particle shifting: -2.8 % (left), -4.9 % (right).
+    The response at both walls, fitted at the forcing frequency over the last three
+    periods, must match linear theory as the probe reads it (theory_as_probed: 3.68
+    mm against 3.74 mm at dx = 5 mm) within 7 % in amplitude, and be in phase with it
+    (the out-of-phase part within 10 % of the theory's amplitude).
+
+    Where the paper's scheme misses the theory, measured at dx = 5 mm, c0 = 10 m/s,
+    alpha = 0.2, without shifting (docs/validation.md), of its -9.3 % and -8.9 %:
+    - XSPH (eps 0.05) takes 3.3 and 3.2 points: without it -6.0 % and -5.7 %. Of them
+      0.9 and 1.8 come from its sum over the walls' mirror ghosts, whose normal
+      velocity is reversed (summed over the fluid alone: -8.4 % and -7.1 %), the rest
+      from its sum over the water;
+    - the probe 1.7 points (above);
+    - the SPH tank's first mode is 1.9 % fast (test_free_sloshing_first_mode_period),
+      which takes 1.2 points from the first mode's amplification;
+    - and not a static error: a constant acceleration tilts the surface to within
+      +3.6 % of a / g.
+    The rest, about 3 points, and the phase lag (the out-of-phase part, 4-6 % of the
+    amplitude) are the artificial viscosity's damping and what of the deficit falls
+    with h (-9.3/-8.9, -7.1/-6.0, -5.4/-6.2 % at dx = 5, 3.5, 2.5 mm with XSPH).
+    Measured here (2026-12-17): without shifting -4.4 % and -4.0 % against the theory
+    as probed, out of phase 6.0 % and 5.4 %; with shifting -0.8 % and -3.4 %, out of
+    phase 9.4 % and 9.2 %: the phase check has little margin with shifting, whose
+    damping adds to the viscosity's. A forcing 5 % weaker fails it (the next test).
     """
+    s, errors, lags = forced_sway(shifting)
+    for error, lag in zip(errors, lags, strict=True):
+        assert abs(error) < 0.07
+        assert abs(lag) < 0.10  # no phase lag below resonance
+
+
+def forced_sway(shifting, weaker=1.0):
+    """The run of the test above, its forcing amplitude times `weaker`. Returns (series,
+    the amplitude errors at the left and right walls against the theory as probed, the
+    out-of-phase parts over the theory's amplitude)."""
     f, A = 0.7, 0.01
     period = 1 / f
     end = 5.5 * period
     case = tank_case(
         end_time=end,
         fluid={"sound_speed": 10.0},
-        motion={"x": {"type": "harmonic", "amplitude": A, "frequency": f, "ramp": 2 * period}},
+        motion={
+            "x": {"type": "harmonic", "amplitude": weaker * A, "frequency": f, "ramp": 2 * period}
+        },
         probes={"surface": {"left": 0.0, "right": TANK_L}},
-        scheme={"shifting": shifting},
+        scheme={"shifting": shifting, "xsph": 0.0},
     )
-    s = Simulation(case).run().series
+    sim = Simulation(case)
     w = 2 * np.pi * f
+    probed = theory_as_probed(sim, A, w)
+    s = sim.run().series
     late = s["t"] >= end - 3 * period
     t = s["t"][late]
     basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t)])
-    for probe, x in (("left", 0.0), ("right", TANK_L)):
+    errors, lags = [], []
+    for probe, x, theory in (("left", 0.0, probed[0]), ("right", TANK_L, probed[1])):
         coef = np.linalg.lstsq(basis, s[f"eta_{probe}"][late] - WATER_H, rcond=None)[0]
-        theory = linear_sway_response(x, A, w, TANK_L, WATER_H)
+        exact = linear_sway_response(x, A, w, TANK_L, WATER_H)
+        errors.append(coef[0] / theory - 1)
+        lags.append(coef[1] / exact)
         print(
-            f"{probe}: sin {coef[0] * 1e3:.3f} mm, cos {coef[1] * 1e3:.3f} mm, "
-            f"theory {theory * 1e3:.3f} mm, error {100 * (coef[0] / theory - 1):.1f} %"
+            f"{probe}: sin {coef[0] * 1e3:.3f} mm, cos {coef[1] * 1e3:.3f} mm, theory "
+            f"{exact * 1e3:.3f} mm, as probed {theory * 1e3:.3f} mm: error "
+            f"{100 * errors[-1]:+.1f} % ({100 * (coef[0] / exact - 1):+.1f} % of the exact)"
         )
-        assert abs(coef[0] / theory - 1) < 0.10
-        assert abs(coef[1]) < 0.1 * abs(theory)  # no phase lag below resonance
+    return s, errors, lags
+
+
+def test_the_sway_check_catches_a_forcing_5_percent_weaker():
+    """The forced sway's 7 % bound against a run shaken 5 % less than the theory
+    assumes (without shifting, where the deficit is the larger): it must fail."""
+    _, errors, _ = forced_sway("none", weaker=0.95)
+    assert max(abs(e) for e in errors) > 0.07
 
 
 def linear_roll_response(x, theta0, omega, length, depth, g=G, modes=4000):
@@ -216,10 +270,11 @@ def test_rolling_below_resonance_matches_linear_theory():
     periods, with the gravity, Euler, centrifugal and Coriolis terms of the tank frame at
     work all the time (the slow-roll test below checks the hold only). The response at
     both walls, fitted at the forcing frequency over the last three periods, must match
-    linear theory within 10 % in amplitude and be in phase with it (the sway test's
-    bounds). Theory: 6.842 mm at the walls, of which 0.22 mm is the rotation's own
-    potential (6.626 mm without it). Measured with shifting, dx = 5 mm, c0 = 10 m/s:
-    -4.0 % (left), +2.7 % (right), their mean -0.6 %; without shifting -6.4 % and -6.0 %."""
+    linear theory within 10 % in amplitude and be in phase with it (the paper's scheme,
+    XSPH on: the sway test's bounds before it left XSPH out). Theory: 6.842 mm at the
+    walls, of which 0.22 mm is the rotation's own potential (6.626 mm without it).
+    Measured with shifting, dx = 5 mm, c0 = 10 m/s: -4.0 % (left), +2.7 % (right), their
+    mean -0.6 %; without shifting -6.4 % and -6.0 %."""
     f, degrees = 0.7, 2.0
     period = 1 / f
     end = 5.5 * period
