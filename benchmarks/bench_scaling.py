@@ -28,6 +28,8 @@ import subprocess
 import sys
 import time
 
+from bench_fluid import steps  # the run's own step functions
+
 A = 0.05715  # the column's width [m]
 
 
@@ -44,14 +46,6 @@ def case(per_a):
             "output": {"series_interval": 1.0},
         }
     )
-
-
-def steps(sim, state, n):
-    for _ in range(n):
-        kin = sim.motion.kinematics(state.t)
-        fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
-    return state
 
 
 def one_size(per_a, threads, particle_steps, repeats):

@@ -40,6 +40,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_fluid import steps as advance  # the run's own step functions
 
 ROOT = Path(__file__).resolve().parents[1]
 A = 0.05715  # the column's width [m]
@@ -70,14 +71,6 @@ def sphfem_case(per_a: int, end_time: float):
     )  # fmt: skip
 
 
-def sphfem_steps(sim, state, n):
-    for _ in range(n):
-        kin = sim.motion.kinematics(state.t)
-        fld, vel_n, rho_n, acc, drho, xsph = sim.fluid_rates(state, kin)
-        state = sim.advance(state, kin, vel_n, acc, drho, xsph, sim.time_step(vel_n, acc))
-    return state
-
-
 def time_sphfem(per_a, threads, warmup, steps, repeats):
     """(fluid particles, best wall seconds for `steps` steps, mean dt)."""
     import numba
@@ -86,11 +79,11 @@ def time_sphfem(per_a, threads, warmup, steps, repeats):
 
     numba.set_num_threads(threads)
     sim = Simulation(sphfem_case(per_a, 1.0))
-    state = sphfem_steps(sim, sim.state, warmup)
+    state = advance(sim, sim.state, warmup)
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        end = sphfem_steps(sim, state, steps)
+        end = advance(sim, state, steps)
         best = min(best, time.perf_counter() - t0)
     return len(state.mass), best, (end.t - state.t) / steps
 
@@ -101,7 +94,7 @@ def front_sphfem(per_a):
     sim = Simulation(sphfem_case(per_a, T_FRONT))
     state = sim.state
     while state.t < T_FRONT:
-        state = sphfem_steps(sim, state, 1)
+        state = advance(sim, state, 1)
     return surge_front(state.pos, A / per_a), state.t
 
 
