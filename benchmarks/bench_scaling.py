@@ -27,24 +27,24 @@ import resource
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from bench_fluid import steps  # the run's own step functions
 
-A = 0.05715  # the column's width [m]
+A = 0.05715  # the column's width a [m] in the example
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "dam_break.toml"
 
 
 def case(per_a):
-    from sphfem.case import case_from_dict
+    """examples/dam_break.toml at dx = a / per_a."""
+    from sphfem import load_case
 
-    return case_from_dict(
+    return load_case(
+        EXAMPLE,
         {
-            "name": "dam_break_scaling",
-            "end_time": 1.0,
-            "tank": {"length": 8 * A, "height": 4 * A, "lid": False},
-            "fluid": {"blocks": [{"x": [0.0, A], "y": [0.0, 2 * A]}]},
             "resolution": {"spacing": A / per_a},
-            "output": {"series_interval": 1.0},
-        }
+            "output": {"series_interval": 1.0, "snapshot_interval": 0.0},
+        },
     )
 
 

@@ -43,31 +43,29 @@ import numpy as np
 from bench_fluid import steps as advance  # the run's own step functions
 
 ROOT = Path(__file__).resolve().parents[1]
-A = 0.05715  # the column's width [m]
+A = 0.05715  # the column's width a [m] in examples/dam_break.toml
 G = 9.81
 C0 = 10.0 * np.sqrt(2.0 * G * 2.0 * A)
 H_FACTOR = 1.33
 ALPHA, BETA, ETA2, XSPH = 0.2, 1.0, 0.01, 0.05
-TANK_L, TANK_H = 8.0 * A, 4.0 * A
+TANK_L, TANK_H = 8.0 * A, 4.0 * A  # the example's tank
 T_FRONT = 2.0 / np.sqrt(2.0 * G / A)  # T = 2
-TOTAL = {}  # PySPH's particles, its boundary's included
 
 
 def sphfem_case(per_a: int, end_time: float):
-    from sphfem.case import case_from_dict
+    """examples/dam_break.toml at dx = a / per_a, with the scheme both codes share."""
+    from sphfem import load_case
 
-    return case_from_dict(
+    return load_case(
+        ROOT / "examples" / "dam_break.toml",
         {
-            "name": "dam_break_vs_pysph",
             "end_time": end_time,
-            "tank": {"length": TANK_L, "height": TANK_H, "lid": False},
-            "fluid": {"density": 1000.0, "sound_speed": C0,
-                      "blocks": [{"x": [0.0, A], "y": [0.0, 2.0 * A]}]},
+            "fluid": {"sound_speed": C0},
             "resolution": {"spacing": A / per_a, "h_factor": H_FACTOR},
             "scheme": {"alpha": ALPHA, "beta": BETA, "eta2": ETA2, "xsph": XSPH,
                        "delta_sph": 0.0, "shifting": "none", "kernel": "cubic_spline"},
-            "output": {"series_interval": end_time},
-        }
+            "output": {"series_interval": end_time, "snapshot_interval": 0.0},
+        },
     )  # fmt: skip
 
 
@@ -104,7 +102,7 @@ def surge_front(pos, dx):
     return float(pos[low, 0].max()) + 0.5 * dx
 
 
-def pysph_app(per_a, threads, tf):
+def pysph_app(per_a, tf):
     """A PySPH Application of the same column (WCSPHScheme, three layers of boundary
     particles on the floor and the side walls); `run_pysph` drives it."""
     from pysph.base.utils import get_particle_array_wcsph
@@ -165,41 +163,39 @@ def pysph_app(per_a, threads, tf):
     return DamBreak
 
 
-def run_pysph(per_a, threads, tf, max_steps=None):
-    """(the app after its run, wall seconds of the solve alone)."""
+def run_pysph(per_a, tf, max_steps=None):
+    """(the app after its run, wall seconds of the solve alone). PySPH's OpenMP threads
+    are OMP_NUM_THREADS (main sets it)."""
     import tempfile
 
-    cls = pysph_app(per_a, threads, tf)
-    out = tempfile.mkdtemp(prefix="pysph_bench_")
-    app = cls(fname="dam_break_vs_pysph", output_dir=out)
     argv = ["--openmp", "--disable-output", "-q", "--no-adaptive-timestep"]
     if max_steps:
         argv += ["--max-steps", str(max_steps)]
-    app.setup(argv)
-    t0 = time.perf_counter()
-    app.solver.solve(show_progress=False)
-    wall = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory(prefix="pysph_bench_") as out:
+        app = pysph_app(per_a, tf)(fname="dam_break_vs_pysph", output_dir=out)
+        app.setup(argv)
+        t0 = time.perf_counter()
+        app.solver.solve(show_progress=False)
+        wall = time.perf_counter() - t0
     if max_steps and app.solver.count != max_steps:
         raise RuntimeError(f"PySPH ran {app.solver.count} steps, not {max_steps}")
     return app, wall
 
 
-def time_pysph(per_a, threads, warmup, steps, repeats):
-    """(fluid particles, best wall seconds for `steps` steps, dt); each repeat is a
-    fresh run of warmup + steps steps less a run of warmup steps."""
+def time_pysph(per_a, warmup, steps, repeats):
+    """(fluid particles, boundary particles, best wall seconds for `steps` steps, dt);
+    each repeat is a fresh run of warmup + steps steps less a run of warmup steps."""
     best = np.inf
-    dt = 0.25 * H_FACTOR * A / per_a / C0
     for _ in range(repeats):
-        _, w_warm = run_pysph(per_a, threads, 1.0, max_steps=warmup)
-        app, w_all = run_pysph(per_a, threads, 1.0, max_steps=warmup + steps)
+        _, w_warm = run_pysph(per_a, 1.0, max_steps=warmup)
+        app, w_all = run_pysph(per_a, 1.0, max_steps=warmup + steps)
         best = min(best, w_all - w_warm)
-    n = app.particles[0].get_number_of_particles()
-    TOTAL["pysph"] = sum(p.get_number_of_particles() for p in app.particles)
-    return n, best, dt
+    fluid, boundary = (p.get_number_of_particles() for p in app.particles)
+    return fluid, boundary, best, app.solver.dt
 
 
-def front_pysph(per_a, threads):
-    app, _ = run_pysph(per_a, threads, T_FRONT)
+def front_pysph(per_a):
+    app, _ = run_pysph(per_a, T_FRONT)
     fluid = app.particles[0]
     pos = np.column_stack([fluid.x, fluid.y])
     return surge_front(pos, A / per_a), app.solver.t
@@ -224,7 +220,7 @@ def main():
         help="particles across the column's width a (80: 12,800; 226: 102,152)",
     )
     ap.add_argument("--no-front", action="store_true", help="skip the surge-front check")
-    args = ap.parse_args()  # fmt: skip
+    args = ap.parse_args()
     # both codes' OpenMP pools get the same count
     os.environ["OMP_NUM_THREADS"] = str(args.threads)
     os.environ.setdefault("NUMBA_NUM_THREADS", str(args.threads))
@@ -243,13 +239,13 @@ def main():
             f"wall_s_per_sim_s={wall / (dt * args.steps):.1f} (mean dt {dt:.3e} s)",
             flush=True,
         )
-        pn, pwall, pdt = time_pysph(per_a, args.threads, args.warmup, args.steps, args.repeats)
+        pn, boundary, pwall, pdt = time_pysph(per_a, args.warmup, args.steps, args.repeats)
         prate = pn * args.steps / pwall
         print(
             f"pysph:  particles={pn} threads={args.threads} steps={args.steps} "
             f"particle_steps/s={prate:.3e} rate_evaluations/s={2 * prate:.3e} "
             f"wall_s_per_sim_s={pwall / (pdt * args.steps):.1f} (dt {pdt:.3e} s; "
-            f"{TOTAL['pysph'] - pn} boundary particles besides)",
+            f"{boundary} boundary particles besides)",
             flush=True,
         )
         ratios.append(rate / prate)
@@ -262,7 +258,7 @@ def main():
     if not args.no_front:
         per_a = min(args.sizes)
         ours, t_ours = front_sphfem(per_a)
-        theirs, t_theirs = front_pysph(per_a, args.threads)
+        theirs, t_theirs = front_pysph(per_a)
         T = T_FRONT * np.sqrt(2 * G / A)
         print(
             f"surge front at T = {T:.2f}: sphfem {ours / A:.3f} a (t = {t_ours:.4f} s), "

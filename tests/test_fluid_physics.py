@@ -177,22 +177,24 @@ def test_forced_sway_below_resonance_matches_linear_theory(shifting):
     - and not a static error: a constant acceleration tilts the surface to within
       +3.6 % of a / g.
     The rest, about 3 points, and the phase lag (the out-of-phase part, 4-6 % of the
-    amplitude) are the artificial viscosity's damping and what of the deficit falls
-    with h (-9.3/-8.9, -7.1/-6.0, -5.4/-6.2 % at dx = 5, 3.5, 2.5 mm with XSPH).
+    amplitude) are not taken apart. Part of the deficit falls with h (-9.3/-8.9,
+    -7.1/-6.0, -5.4/-6.2 % at dx = 5, 3.5, 2.5 mm with XSPH); the lag is what a damping
+    ratio of about 0.035 gives, the order of the artificial viscosity's 2 nu k^2 (a
+    hypothesis, not tested).
     Measured here (2026-12-17): without shifting -4.4 % and -4.0 % against the theory
     as probed, out of phase 6.0 % and 5.4 %; with shifting -0.8 % and -3.4 %, out of
     phase 9.4 % and 9.2 %: the phase check has little margin with shifting, whose
     damping adds to the viscosity's. A forcing 5 % weaker fails it (the next test).
     """
-    s, errors, lags = forced_sway(shifting)
+    errors, lags = forced_sway(shifting)
     for error, lag in zip(errors, lags, strict=True):
         assert abs(error) < 0.07
         assert abs(lag) < 0.10  # no phase lag below resonance
 
 
 def forced_sway(shifting, weaker=1.0):
-    """The run of the test above, its forcing amplitude times `weaker`. Returns (series,
-    the amplitude errors at the left and right walls against the theory as probed, the
+    """The run of the test above, its forcing amplitude times `weaker`. Returns (the
+    amplitude errors at the left and right walls against the theory as probed, the
     out-of-phase parts over the theory's amplitude)."""
     f, A = 0.7, 0.01
     period = 1 / f
@@ -224,13 +226,13 @@ def forced_sway(shifting, weaker=1.0):
             f"{exact * 1e3:.3f} mm, as probed {theory * 1e3:.3f} mm: error "
             f"{100 * errors[-1]:+.1f} % ({100 * (coef[0] / exact - 1):+.1f} % of the exact)"
         )
-    return s, errors, lags
+    return errors, lags
 
 
 def test_the_sway_check_catches_a_forcing_5_percent_weaker():
     """The forced sway's 7 % bound against a run shaken 5 % less than the theory
     assumes (without shifting, where the deficit is the larger): it must fail."""
-    _, errors, _ = forced_sway("none", weaker=0.95)
+    errors, _ = forced_sway("none", weaker=0.95)
     assert max(abs(e) for e in errors) > 0.07
 
 
