@@ -192,7 +192,7 @@ def pair_coefficient(
     visc = artificial_viscosity(
         vdotr, r2, h, eta2 * h * h, alpha, beta, 0.5 * (c_f + c0), 2.0 / (rho_f + rho_w)
     )
-    coef = momentum(m_other, p_f / (rho_f * rho_f), p_w, rho_w, visc, f)
+    coef = momentum(m_other, p_f / (rho_f * rho_f), p_w / (rho_w * rho_w), visc, f)
     return coef, continuity(m_other, vdotr, f)
 
 

@@ -27,12 +27,23 @@ shifting     dr_i     = -S h^2 sum_j [1 + R (W_ij / W(dx))^4] Vbar_ij grad_i W_i
              -grad C at a cut particle, else towards its cut neighbours. |dr| is capped at
              SHIFT_CAP h.
 
+How the loop runs (faster than testing and summing each candidate in turn:
+docs/performance.md): each particle gathers the indices of its neighbours (within 2h,
+from the rows of cells the support reaches) into its thread's scratch, writing every
+candidate and keeping it by advancing a count, with no branch on the distance for the
+flow's disorder to mispredict; then copies what the terms read of them side by side,
+and sums over them in one branch-free loop that the compiler vectorises (four pairs at
+once with AVX2). The loop is compiled for each kernel, with or without shifting and
+delta-SPH: a switch read at run time kept it from vectorising. Quotients of one
+particle (P/rho^2, m/rho) are taken once a particle, not once a pair.
+
 A pair whose line of sight crosses a blocking segment (a thin solid, see
 `sphfem.fluid.blockers`) is skipped in all sums; a particle tries its own list
 of the segments within 2h, on the pairs whose clearances allow a crossing. Body
 forces (gravity, frame forces) are added by the caller.
 """
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -41,7 +52,7 @@ from numba import njit, prange
 
 from sphfem.fluid.blockers import segment_clear_of_box, segments_cross
 from sphfem.fluid.kernel import dwdr_of, w_of
-from sphfem.fluid.neighbours import stencil
+from sphfem.fluid.neighbours import row_span, stencil
 from sphfem.fluid.pair_terms import (
     anti_clumping,
     artificial_viscosity,
@@ -128,133 +139,247 @@ def blocked_pair(xi, yi, xj, yj, blocking, k, m):
     return False
 
 
-@njit(cache=True, parallel=True, fastmath=True)
-def pair_rates(f, grid, prm, blocking, out):
-    """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
-    arrays in cell order; f.order[k] is the original index of sorted particle k, and
-    original indices < f.n_fluid are fluid particles, the rest ghosts) into out (Rates),
-    with the cell grid's search tuple `grid`, the constants prm (PairParameters) and
-    the blocking segments (Blocking). Every particle gathers from its own neighbours,
-    so the result does not depend on the thread count.
-    """
-    x0, y0, cell_size, nx, ny, reach = grid
-    pos, vel, rho, pres, mass, sound, dyn = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound, f.dyn
-    order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
-    # the outputs unpacked before the parallel loop: written through the tuple's fields
-    # inside it, Numba's parallel loop left them unwritten
-    acc, drho, xsph, shift, divr = out
-    h, kernel, xsph_eps = prm.h, prm.kernel, prm.xsph
-    shifting = prm.shift_coef > 0.0
-    n = pos.shape[0]
-    r2max = 4.0 * h * h
-    for k in prange(n):
-        i = order[k]
-        if i >= n_fluid:
-            continue
-        xi, yi = pos[k, 0], pos[k, 1]
-        ui, wi = vel[k, 0], vel[k, 1]
-        rhoi = rho[k]
-        pi_rho2 = pres[k] / (rhoi * rhoi)
-        ci = sound[k]
-        di = dyn[k]
-        ax = 0.0
-        ay = 0.0
-        dr = 0.0
-        sx = 0.0
-        sy = 0.0
-        gcx = 0.0  # grad C = sum_j V_j grad_i W_ij
-        gcy = 0.0
-        shx = 0.0  # the same with the anti-clumping weight
-        shy = 0.0
-        px = 0.0  # the close pairs' term
-        py = 0.0
-        dvr = 0.0  # div r
-        tx = 0.0  # towards neighbours that were cut at the last step
-        ty = 0.0
-        cut_near = False
-        jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
-        for jy in range(jy0, jy1 + 1):
-            # the cells of a stencil row are contiguous in cell order
-            for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
-                if m == k:
-                    continue
-                dx = xi - pos[m, 0]
-                dy = yi - pos[m, 1]
-                r2 = dx * dx + dy * dy
-                if r2 >= r2max or r2 == 0.0:
-                    continue
-                if blocked_pair(xi, yi, pos[m, 0], pos[m, 1], blocking, k, m):
-                    continue
-                r = math.sqrt(r2)
-                fr = dwdr_of(kernel, r, h) / r  # grad_i W = fr * r_ij
-                du = ui - vel[m, 0]
-                dw = wi - vel[m, 1]
-                mj = mass[m]
-                rhoj = rho[m]
-                vdotr = du * dx + dw * dy
-                dr += continuity(mj, vdotr, fr)
-                inv_rhobar = 2.0 / (rhoi + rhoj)
-                cbar = 0.5 * (ci + sound[m])
-                visc = artificial_viscosity(
-                    vdotr, r2, h, prm.eta2h2, prm.alpha, prm.beta, cbar, inv_rhobar
-                )
-                coef = momentum(mj, pi_rho2, pres[m], rhoj, visc, fr)
-                ax += coef * dx
-                ay += coef * dy
-                wij = w_of(kernel, r, h)
-                sfac = xsph_weight(mj, inv_rhobar, wij)
-                sx -= sfac * du
-                sy -= sfac * dw
-                if prm.delta_coef > 0.0:
-                    dr += density_diffusion(prm.delta_coef, di, dyn[m], fr, mj, rhoj)
-                if shifting:
-                    vf = concentration_weight(mj, inv_rhobar, fr)
-                    gcx += vf * dx
-                    gcy += vf * dy
-                    vf *= anti_clumping(wij, prm.w_dx, prm.shift_r)
-                    shx += vf * dx
-                    shy += vf * dy
-                    if r < prm.pair_distance:
-                        # moved apart along the pair's line (not projected, so a pair
-                        # along a face's normal parts too)
-                        lack = pair_lack(prm.pair_distance, r, mass[k], mj)
-                        px += lack * dx
-                        py += lack * dy
-                    dvr += divergence_of_position(mj, rhoj, fr, r2)
-                    if divr_prev[m] < SURFACE_DIV_R:
-                        cut_near = True
-                        tx -= wij * dx
-                        ty -= wij * dy
+# The neighbours a particle gathers at once (about 25 within 2h at h = 1.33 dx); a
+# particle with more sums them in batches.
+BATCH = 96
+# A thread's scratch, a row each of what the pair terms read of one batch of neighbours
+DX, DY, R2, DU, DW, MASS, RHO, P_RHO2, SOUND, DYN, VOL, DIVR = range(12)
+SCRATCH_ROWS = 12
+# A particle's record, one row of RECORD a particle, as its neighbours read it
+R_U, R_W, R_MASS, R_RHO, R_P_RHO2, R_SOUND, R_VOL, R_DIVR = range(8)
+RECORD = 8
+SUMS = 15  # the sums add_batch_sums adds to
+
+
+@njit(cache=True, inline="always")
+def pair_sum(kernel, h, prm, shifting, diffusing, nb, q, rhoi, pi_rho2, ci, di):
+    """Neighbour q's contributions to particle i's sums (pair_rates): (drho, acc x, y,
+    XSPH x, y, grad C x, y, the shifting's x, y, div r, whether j was cut at the last
+    step (its div r below SURFACE_DIV_R), towards j then x, y, whether the pair is
+    closer than the pair distance). No branches, so that the loop over a particle's
+    neighbours vectorises; the per-particle quotients (P_j/rho_j^2, m_j/rho_j) come
+    with the neighbour, as a division costs what ten multiplications do."""
+    dx, dy, r2, du, dw = nb[DX, q], nb[DY, q], nb[R2, q], nb[DU, q], nb[DW, q]
+    mj, rhoj = nb[MASS, q], nb[RHO, q]
+    r = math.sqrt(r2)
+    fr = dwdr_of(kernel, r, h) / r  # grad_i W = fr * r_ij
+    vdotr = du * dx + dw * dy
+    drho = continuity(mj, vdotr, fr)
+    inv_rhobar = 2.0 / (rhoi + rhoj)
+    cbar = 0.5 * (ci + nb[SOUND, q])
+    visc = artificial_viscosity(vdotr, r2, h, prm.eta2h2, prm.alpha, prm.beta, cbar, inv_rhobar)
+    coef = momentum(mj, pi_rho2, nb[P_RHO2, q], visc, fr)
+    wij = w_of(kernel, r, h)
+    sfac = xsph_weight(mj, inv_rhobar, wij)
+    if diffusing:  # a constant of the compilation, as is shifting
+        drho += density_diffusion(prm.delta_coef, di, nb[DYN, q], fr, nb[VOL, q])
+    gx = gy = shx = shy = dvr = was_cut = tx = ty = close = 0.0
+    if shifting:
+        vf = concentration_weight(mj, inv_rhobar, fr)
+        gx = vf * dx
+        gy = vf * dy
+        vf *= anti_clumping(wij, prm.w_dx, prm.shift_r)
+        shx = vf * dx
+        shy = vf * dy
+        dvr = divergence_of_position(nb[VOL, q], fr, r2)
+        was_cut = 1.0 if nb[DIVR, q] < SURFACE_DIV_R else 0.0
+        tx = -was_cut * wij * dx
+        ty = -was_cut * wij * dy
+        close = 1.0 if r < prm.pair_distance else 0.0
+    return (
+        drho, coef * dx, coef * dy, -sfac * du, -sfac * dw, gx, gy, shx, shy, dvr,
+        was_cut, tx, ty, close,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def close_pairs_push(nb, count, mi, pair_distance):
+    """The term (x, y) that parts the pairs closer than pair_distance among the first
+    `count` neighbours: the lack (pair_distance - r) along the pair's line, shared by
+    mass. Rare, so it runs as a loop of its own only where a batch held such a pair,
+    which keeps its divisions out of the vectorised loop."""
+    qx = qy = 0.0
+    d2 = pair_distance * pair_distance
+    for q in range(count):
+        if nb[R2, q] < d2:
+            lack = pair_lack(pair_distance, math.sqrt(nb[R2, q]), mi, nb[MASS, q])
+            qx += lack * nb[DX, q]
+            qy += lack * nb[DY, q]
+    return qx, qy
+
+
+@njit(cache=True, inline="always")
+def add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec, k, sums):
+    """The sums over the first `count` neighbours in the scratch nb of sorted particle k
+    (the tuple of pair_sum, with the close pairs' push (x, y) in place of their count).
+    What the pair terms read of the neighbours is first copied beside them, so that the
+    loop over them reads unit-stride and vectorises."""
+    ui, wi = rec[k, R_U], rec[k, R_W]
+    xi, yi = f.pos[k, 0], f.pos[k, 1]
+    for q in range(count):
+        j = index[q]
+        dx = xi - f.pos[j, 0]
+        dy = yi - f.pos[j, 1]
+        nb[DX, q] = dx
+        nb[DY, q] = dy
+        nb[R2, q] = dx * dx + dy * dy
+        nb[DU, q] = ui - rec[j, R_U]
+        nb[DW, q] = wi - rec[j, R_W]
+        nb[MASS, q] = rec[j, R_MASS]
+        nb[RHO, q] = rec[j, R_RHO]
+        nb[P_RHO2, q] = rec[j, R_P_RHO2]
+        nb[SOUND, q] = rec[j, R_SOUND]
+        if diffusing:  # constants of the compilation
+            nb[DYN, q] = f.dyn[j]
+        if shifting or diffusing:
+            nb[VOL, q] = rec[j, R_VOL]
         if shifting:
-            shx *= -prm.shift_coef
-            shy *= -prm.shift_coef
-            ox, oy = 0.0, 0.0
-            if dvr < SURFACE_DIV_R:
-                ox, oy = -gcx, -gcy
-            elif cut_near:
-                ox, oy = tx, ty
-            nn = math.sqrt(ox * ox + oy * oy)
-            if nn > 0.0:
-                # the whole normal part: keeping its inward half (a particle may move into
-                # the water) ratchets surface particles inwards, and a resting column on a
-                # plate sank 5.4 mm/s so
-                normal_part = (shx * ox + shy * oy) / nn
-                shx -= normal_part * ox / nn
-                shy -= normal_part * oy / nn
-            shx += PAIR_RELAX * px
-            shy += PAIR_RELAX * py
-            size = math.sqrt(shx * shx + shy * shy)
-            if size > SHIFT_CAP * h:
-                shx *= SHIFT_CAP * h / size
-                shy *= SHIFT_CAP * h / size
-            shift[i, 0] = shx
-            shift[i, 1] = shy
-            divr[i] = dvr
-        acc[i, 0] = ax
-        acc[i, 1] = ay
-        drho[i] = dr
-        xsph[i, 0] = xsph_eps * sx
-        xsph[i, 1] = xsph_eps * sy
+            nb[DIVR, q] = rec[j, R_DIVR]
+    rhoi, pi_rho2, ci, di = rec[k, R_RHO], rec[k, R_P_RHO2], rec[k, R_SOUND], f.dyn[k]
+    dr = ax = ay = sx = sy = gcx = gcy = shx = shy = dvr = cut = tx = ty = close = 0.0
+    for q in range(count):
+        t = pair_sum(kernel, h, prm, shifting, diffusing, nb, q, rhoi, pi_rho2, ci, di)
+        dr += t[0]
+        ax += t[1]
+        ay += t[2]
+        sx += t[3]
+        sy += t[4]
+        gcx += t[5]
+        gcy += t[6]
+        shx += t[7]
+        shy += t[8]
+        dvr += t[9]
+        cut += t[10]
+        tx += t[11]
+        ty += t[12]
+        close += t[13]
+    qx = qy = 0.0
+    if close > 0.0:
+        qx, qy = close_pairs_push(nb, count, f.mass[k], prm.pair_distance)
+    for s, v in enumerate((dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty, qx, qy)):
+        sums[s] += v
+
+
+@functools.cache
+def pair_rates_of(kernel, shifting, diffusing):
+    """pair_rates compiled for one kernel (kernel.CUBIC_SPLINE or WENDLAND_C2), with or
+    without particle shifting and delta-SPH's diffusion, each a constant of its
+    compilation (compiled when first asked for): read from the parameters at run time,
+    any of the three kept the compiler from vectorising the sums over neighbours."""
+    KERNEL, SHIFTING, DIFFUSING = kernel, shifting, diffusing
+
+    @njit(cache=True, parallel=True, fastmath=True)
+    def pair_rates(f, grid, prm, blocking, out):
+        """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
+        arrays in cell order; f.order[k] is the original index of sorted particle k, and
+        original indices < f.n_fluid are fluid particles, the rest ghosts) into out (Rates),
+        with the cell grid's search tuple `grid`, the constants prm (PairParameters) and
+        the blocking segments (Blocking). Every particle gathers from its own neighbours,
+        so the result does not depend on the thread count.
+        """
+        x0, y0, cell_size, nx, ny, reach = grid
+        pos, vel, rho, pres, mass, sound = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound
+        order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
+        # the outputs unpacked before the parallel loop: written through the tuple's fields
+        # inside it, Numba's parallel loop left them unwritten
+        acc, drho, xsph, shift, divr = out
+        h, xsph_eps = prm.h, prm.xsph
+        kernel, shifting, diffusing = KERNEL, SHIFTING, DIFFUSING  # constants
+        n = pos.shape[0]
+        r2max = 4.0 * h * h
+        support = 2.0 * h
+        # what a particle's neighbours read of it, in one row (a cache line) a particle,
+        # with the quotients P / rho^2 and m / rho once a particle, not once a pair
+        rec = np.empty((n, RECORD))
+        for k in prange(n):
+            rec[k, R_U] = vel[k, 0]
+            rec[k, R_W] = vel[k, 1]
+            rec[k, R_MASS] = mass[k]
+            rec[k, R_RHO] = rho[k]
+            rec[k, R_P_RHO2] = pres[k] / (rho[k] * rho[k])
+            rec[k, R_SOUND] = sound[k]
+            rec[k, R_VOL] = mass[k] / rho[k]
+            rec[k, R_DIVR] = divr_prev[k]
+        # in chunks of particles, each with its thread's scratch
+        chunk = 64
+        for c in prange((n + chunk - 1) // chunk):
+            nb = np.empty((SCRATCH_ROWS, BATCH))
+            index = np.empty(BATCH, dtype=np.int64)
+            sums = np.empty(SUMS)  # (drho, acc, XSPH, grad C, shift, div r, cut count,
+            # towards the cut, push), as add_batch_sums adds them
+            for k in range(c * chunk, min(n, (c + 1) * chunk)):
+                i = order[k]
+                if i >= n_fluid:
+                    continue
+                xi, yi = pos[k, 0], pos[k, 1]
+                sums[:] = 0.0
+                count = 0
+                jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+                blocked_somewhere = blocking.end[k] > blocking.begin[k]
+                for jy in range(jy0, jy1 + 1):
+                    # the cells of a stencil row are contiguous in cell order; only
+                    # those the support reaches
+                    rx0, rx1 = row_span(xi, yi, jy, x0, y0, cell_size, nx, support)
+                    for m in range(cell_start[jy * nx + rx0], cell_start[jy * nx + rx1 + 1]):
+                        # gathered into the scratch: the neighbours within 2h, not
+                        # itself nor coincident, not cut off by a solid. A candidate is
+                        # written whether it is one or not, and kept by advancing the
+                        # count: no branch for the flow's disorder to mispredict
+                        dx = xi - pos[m, 0]
+                        dy = yi - pos[m, 1]
+                        r2 = dx * dx + dy * dy
+                        index[count] = m
+                        keep = (r2 < r2max) & (r2 > 0.0)
+                        if blocked_somewhere and keep:
+                            keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1], blocking, k, m)
+                        count += keep
+                        if count == BATCH:
+                            add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index,
+                                           count, f, rec, k, sums)  # fmt: skip
+                            count = 0
+                add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec,
+                               k, sums)  # fmt: skip
+                dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty, qx, qy = sums
+                if shifting:
+                    shx *= -prm.shift_coef
+                    shy *= -prm.shift_coef
+                    ox, oy = 0.0, 0.0
+                    if dvr < SURFACE_DIV_R:
+                        ox, oy = -gcx, -gcy
+                    elif cut > 0.0:
+                        ox, oy = tx, ty
+                    nn = math.sqrt(ox * ox + oy * oy)
+                    if nn > 0.0:
+                        # the whole normal part: keeping its inward half (a particle may
+                        # move into the water) ratchets surface particles inwards, and a
+                        # resting column on a plate sank 5.4 mm/s so
+                        normal_part = (shx * ox + shy * oy) / nn
+                        shx -= normal_part * ox / nn
+                        shy -= normal_part * oy / nn
+                    shx += PAIR_RELAX * qx
+                    shy += PAIR_RELAX * qy
+                    size = math.sqrt(shx * shx + shy * shy)
+                    if size > SHIFT_CAP * h:
+                        shx *= SHIFT_CAP * h / size
+                        shy *= SHIFT_CAP * h / size
+                    shift[i, 0] = shx
+                    shift[i, 1] = shy
+                    divr[i] = dvr
+                acc[i, 0] = ax
+                acc[i, 1] = ay
+                drho[i] = dr
+                xsph[i, 0] = xsph_eps * sx
+                xsph[i, 1] = xsph_eps * sy
+
+    return pair_rates
+
+
+def pair_rates(f, grid, prm, blocking, out):
+    """The rates of the fluid particles into out: the compiled loop (pair_rates_of) of
+    the parameters' kernel, shifting and diffusion."""
+    pair_rates_of(int(prm.kernel), prm.shift_coef > 0.0, prm.delta_coef > 0.0)(
+        f, grid, prm, blocking, out
+    )
 
 
 def allocate_rates(n) -> Rates:

@@ -26,10 +26,10 @@ def artificial_viscosity(vdotr, r2, h, eta2h2, alpha, beta, c_bar, inv_rho_bar):
 
 
 @njit(cache=True, inline="always")
-def momentum(m_j, p_rho2_i, p_j, rho_j, viscosity, f):
+def momentum(m_j, p_rho2_i, p_rho2_j, viscosity, f):
     """The coefficient c of dv_i/dt += c r_ij: -m_j (P_i/rho_i^2 + P_j/rho_j^2 + Pi_ij) f,
-    with p_rho2_i = P_i/rho_i^2."""
-    return -m_j * (p_rho2_i + p_j / (rho_j * rho_j) + viscosity) * f
+    with p_rho2_i = P_i/rho_i^2 and p_rho2_j = P_j/rho_j^2."""
+    return -m_j * (p_rho2_i + p_rho2_j + viscosity) * f
 
 
 @njit(cache=True, inline="always")
@@ -39,11 +39,11 @@ def xsph_weight(m_j, inv_rho_bar, w):
 
 
 @njit(cache=True, inline="always")
-def density_diffusion(delta_coef, d_i, d_j, f, m_j, rho_j):
-    """delta-SPH: delta h c0 2 (d_j - d_i) (r_ji . grad_i W_ij)/|r_ij|^2 m_j/rho_j, with
-    delta_coef = delta h c0 and (r_ji . grad_i W_ij)/|r_ij|^2 = -f; d = rho less its
-    hydrostatic part (Fourtakas et al. 2019)."""
-    return delta_coef * 2.0 * (d_j - d_i) * (-f) * m_j / rho_j
+def density_diffusion(delta_coef, d_i, d_j, f, v_j):
+    """delta-SPH: delta h c0 2 (d_j - d_i) (r_ji . grad_i W_ij)/|r_ij|^2 V_j, with
+    delta_coef = delta h c0, (r_ji . grad_i W_ij)/|r_ij|^2 = -f and V_j = m_j/rho_j; d =
+    rho less its hydrostatic part (Fourtakas et al. 2019)."""
+    return delta_coef * 2.0 * (d_j - d_i) * (-f) * v_j
 
 
 @njit(cache=True, inline="always")
@@ -69,6 +69,7 @@ def pair_lack(pair_distance, r, m_i, m_j):
 
 
 @njit(cache=True, inline="always")
-def divergence_of_position(m_j, rho_j, f, r2):
-    """div r_i += -V_j r_ij . grad_i W_ij (2 where the kernel's support is full)."""
-    return -m_j / rho_j * f * r2
+def divergence_of_position(v_j, f, r2):
+    """div r_i += -V_j r_ij . grad_i W_ij (2 where the kernel's support is full), V_j =
+    m_j/rho_j."""
+    return -v_j * f * r2
