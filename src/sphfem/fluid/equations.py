@@ -288,8 +288,9 @@ def pair_rates_of(kernel, shifting, diffusing):
         n = pos.shape[0]
         r2max = 4.0 * h * h
         support = 2.0 * h
-        # what a particle's neighbours read of it, in one row (a cache line) a particle,
-        # with the quotients P / rho^2 and m / rho once a particle, not once a pair
+        # what a particle's neighbours read of it, in one row of 8 doubles (a cache line) a
+        # particle, with the quotients P / rho^2 and m / rho once a particle, not once a
+        # pair; delta-SPH's dyn, read only when diffusing, stays in the field
         rec = np.empty((n, RECORD))
         for k in prange(n):
             rec[k, R_U] = vel[k, 0]
@@ -314,7 +315,8 @@ def pair_rates_of(kernel, shifting, diffusing):
                 xi, yi = pos[k, 0], pos[k, 1]
                 sums[:] = 0.0
                 count = 0
-                jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+                # the stencil's rows; each row's cells from row_span
+                _, _, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
                 blocked_somewhere = blocking.end[k] > blocking.begin[k]
                 for jy in range(jy0, jy1 + 1):
                     # the cells of a stencil row are contiguous in cell order; only
@@ -356,6 +358,8 @@ def pair_rates_of(kernel, shifting, diffusing):
                         normal_part = (shx * ox + shy * oy) / nn
                         shx -= normal_part * ox / nn
                         shy -= normal_part * oy / nn
+                    # the close pairs' push after the projection, not projected, so that
+                    # a pair along a face's normal parts too
                     shx += PAIR_RELAX * qx
                     shy += PAIR_RELAX * qy
                     size = math.sqrt(shx * shx + shy * shy)

@@ -69,7 +69,7 @@ def row_span(x, y, jy, x0, y0, cell_size, nx, radius):
     y_lo = y0 + jy * cell_size
     gap = max(y_lo - y, y - (y_lo + cell_size), 0.0)  # from the point to the row
     half = math.sqrt(max(radius * radius - gap * gap, 0.0))
-    jx0 = max(int((x - half - x0) / cell_size), 0) if x - half > x0 else 0
+    jx0 = int((x - half - x0) / cell_size) if x - half > x0 else 0
     jx1 = min(int((x + half - x0) / cell_size), nx - 1)
     return jx0, jx1
 
