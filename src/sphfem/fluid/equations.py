@@ -52,7 +52,7 @@ from numba import njit, prange
 
 from sphfem.fluid.blockers import segment_clear_of_box, segments_cross
 from sphfem.fluid.kernel import dwdr_of, w_of
-from sphfem.fluid.neighbours import row_span, stencil
+from sphfem.fluid.neighbours import stencil
 from sphfem.fluid.pair_terms import (
     anti_clumping,
     artificial_viscosity,
@@ -287,7 +287,6 @@ def pair_rates_of(kernel, shifting, diffusing):
         kernel, shifting, diffusing = KERNEL, SHIFTING, DIFFUSING  # constants
         n = pos.shape[0]
         r2max = 4.0 * h * h
-        support = 2.0 * h
         # what a particle's neighbours read of it, in one row of 8 doubles (a cache line) a
         # particle, with the quotients P / rho^2 and m / rho once a particle, not once a
         # pair; delta-SPH's dyn, read only when diffusing, stays in the field
@@ -315,14 +314,14 @@ def pair_rates_of(kernel, shifting, diffusing):
                 xi, yi = pos[k, 0], pos[k, 1]
                 sums[:] = 0.0
                 count = 0
-                # the stencil's rows; each row's cells from row_span
-                _, _, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+                # the stencil's rows, each whole: trimming a row to the support's chord
+                # tested fewer candidates but cost more than it saved (its square root
+                # and divisions, docs/performance.md)
+                jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
                 blocked_somewhere = blocking.end[k] > blocking.begin[k]
                 for jy in range(jy0, jy1 + 1):
-                    # the cells of a stencil row are contiguous in cell order; only
-                    # those the support reaches
-                    rx0, rx1 = row_span(xi, yi, jy, x0, y0, cell_size, nx, support)
-                    for m in range(cell_start[jy * nx + rx0], cell_start[jy * nx + rx1 + 1]):
+                    # the cells of a stencil row are contiguous in cell order
+                    for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
                         # gathered into the scratch: the neighbours within 2h, not
                         # itself nor coincident, not cut off by a solid. A candidate is
                         # written whether it is one or not, and kept by advancing the

@@ -8,7 +8,6 @@ test about 40 % fewer candidates than cells of 2h (reach 1): measured 33 %
 faster on the headline tank with one thread.
 """
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,19 +58,6 @@ def stencil(x, y, x0, y0, cell_size, nx, ny, reach):
     """Cell ranges (jx0, jx1, jy0, jy1), inclusive, holding all points within reach cells."""
     cx, cy = cell_of(x, y, x0, y0, cell_size, nx, ny)
     return max(cx - reach, 0), min(cx + reach, nx - 1), max(cy - reach, 0), min(cy + reach, ny - 1)
-
-
-@njit(cache=True, inline="always")
-def row_span(x, y, jy, x0, y0, cell_size, nx, radius):
-    """(jx0, jx1), inclusive: the cells of row jy that a circle of the radius about (x, y)
-    reaches (jx1 < jx0 if none). Trimmed to the circle's chord over the row, an outer
-    row of the stencil spans fewer cells than the middle one."""
-    y_lo = y0 + jy * cell_size
-    gap = max(y_lo - y, y - (y_lo + cell_size), 0.0)  # from the point to the row
-    half = math.sqrt(max(radius * radius - gap * gap, 0.0))
-    jx0 = int((x - half - x0) / cell_size) if x - half > x0 else 0
-    jx1 = min(int((x + half - x0) / cell_size), nx - 1)
-    return jx0, jx1
 
 
 @njit(cache=True)
