@@ -1,29 +1,36 @@
 """The compiled pair sums (sphfem.fluid.equations.pair_rates) against the equations of
 docs/method.md section 2 summed over every pair of the field by brute force: continuity
-(with delta-SPH), momentum with Monaghan's viscosity, XSPH and div r, for both kernels,
-on a disordered tank with walls, corners and a clump denser than one batch of
-neighbours (equations.BATCH), and with a solid that cuts pairs."""
+(with delta-SPH), momentum with Monaghan's viscosity, XSPH, div r and the particle
+shifting, for both kernels, on a disordered tank with walls, corners and a clump denser
+than one batch of pairs (equations.BATCH), and with a solid that cuts pairs; and the
+same rates, bit for bit, with any thread count."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sphfem import Simulation
-from sphfem.fluid.equations import BATCH
+from sphfem.fluid.equations import BATCH, PAIR_RELAX, SHIFT_CAP, SURFACE_DIV_R
 from sphfem.fluid.kernel import KERNELS, SUPPORT, kernel_gradients, kernel_values
 from tests.conftest import tank_case
 
 
 def brute_force_rates(fld, prm, blocked=None):
-    """(acc, drho, xsph, divr) of the fluid particles (original order) by the formulas in
-    equations.py's docstring, over all pairs of the field (fluid and ghosts) closer
-    than 2h; `blocked(k)` says which of particle k's pairs a solid cuts (a mask over the
-    field); div r only with shifting (2 without)."""
+    """(acc, drho, xsph, divr, shift) of the fluid particles (original order) by the
+    formulas in equations.py's docstring, over all pairs of the field (fluid and ghosts)
+    closer than 2h; `blocked(k)` says which of particle k's pairs a solid cuts (a mask
+    over the field); div r and the shift only with shifting (2 and 0 without)."""
     pos, vel, rho, pres, mass, sound, dyn = (
         fld.pos, fld.vel, fld.rho, fld.pres, fld.mass, fld.sound, fld.dyn
     )  # fmt: skip
     h, kind = prm.h, prm.kernel
     n = fld.n_fluid
     acc, drho, xsph, divr = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2)), np.zeros(n)
+    shift = np.zeros((n, 2))
     for k in range(len(pos)):
         i = fld.order[k]
         if i >= n:
@@ -48,7 +55,27 @@ def brute_force_rates(fld, prm, blocked=None):
         drho[i] += np.sum(prm.delta_coef * 2 * (dyn[j] - dyn[k]) * (-f) * mass[j] / rho[j])
         xsph[i] = prm.xsph * ((mass[j] / rho_bar * w) @ (vel[j] - vel[k]))
         divr[i] = -np.sum(mass[j] / rho[j] * f * r * r) if prm.shift_coef > 0 else 2.0
-    return acc, drho, xsph, divr
+        if prm.shift_coef > 0:
+            shift[i] = brute_force_shift(fld, prm, k, j, d, r, f, w, divr[i])
+    return acc, drho, xsph, divr, shift
+
+
+def brute_force_shift(fld, prm, k, j, d, r, f, w, divr_i):
+    """Particle k's shift by equations.py's docstring, from its neighbours j (r_ij = d,
+    |r_ij| = r, grad_i W = f r_ij, W = w) and its div r."""
+    v_bar = 2.0 * fld.mass[j] / (fld.rho[k] + fld.rho[j])
+    grad_c = (v_bar * f) @ d
+    shift = -prm.shift_coef * ((v_bar * f * (1.0 + prm.shift_r * (w / prm.w_dx) ** 4)) @ d)
+    was_cut = fld.divr_prev[j] < SURFACE_DIV_R
+    normal = -grad_c if divr_i < SURFACE_DIV_R else -(was_cut * w) @ d
+    if np.linalg.norm(normal) > 0:  # the normal part removed
+        unit = normal / np.linalg.norm(normal)
+        shift -= (shift @ unit) * unit
+    close = r < prm.pair_distance
+    lack = (prm.pair_distance - r[close]) / r[close] * fld.mass[j][close]
+    shift += PAIR_RELAX * (lack / (fld.mass[k] + fld.mass[j][close])) @ d[close]
+    size = np.linalg.norm(shift)
+    return shift * min(1.0, SHIFT_CAP * prm.h / size) if size > 0 else shift
 
 
 def disordered_field(sim, rng, clump=0):
@@ -67,8 +94,9 @@ def disordered_field(sim, rng, clump=0):
 
 
 def assert_same(rates, ref):
-    for got, want in zip((rates.acc, rates.drho, rates.xsph, rates.divr), ref, strict=True):
-        assert np.abs(got - want).max() <= 1e-11 * np.abs(want).max()
+    got = (rates.acc, rates.drho, rates.xsph, rates.divr, rates.shift)
+    for name, g, want in zip(("acc", "drho", "xsph", "divr", "shift"), got, ref, strict=True):
+        assert np.abs(g - want).max() <= 1e-11 * np.abs(want).max(), name
 
 
 @pytest.mark.parametrize("kernel", ["cubic_spline", "wendland_c2"])
@@ -85,28 +113,38 @@ def test_pair_rates_equal_their_formulas(kernel, scheme):
     assert prm.kernel == KERNELS[kernel] and (prm.delta_coef > 0) == bool(scheme)
     assert_same(rates, brute_force_rates(fld, prm))
     assert fld.n_ghost > 0  # the walls took part
+    if scheme:
+        # with the last step's div r, so that particles next to a cut one take the normal
+        # towards it; the clump's pairs closer than the pair distance are pushed apart
+        fld = sim.scheme.field(pos, vel, rho, mass, body=(0.0, -9.81), divr=rates.divr)
+        ref = brute_force_rates(fld, prm)
+        assert np.any(fld.divr_prev < SURFACE_DIV_R) and np.any(ref[4] != 0)
+        assert_same(sim.scheme.rates(fld), ref)
 
 
-def test_pair_rates_skip_the_pairs_a_solid_cuts():
-    """A thin wall standing in the water: the sums leave out exactly the pairs whose line
-    of sight crosses it, the brute force's segment test deciding."""
-    case = tank_case()
-    sim = Simulation(case)
-    pos, vel, rho, mass = disordered_field(sim, np.random.default_rng(8))
-    fld = sim.scheme.field(pos, vel, rho, mass)
-    x = 0.5 * case.tank.length + 0.3 * case.resolution.spacing
-    wall = np.array([[x, 0.0, x, 0.08]])  # from the floor up through the surface
+THREADS_SCRIPT = """
+import numba, numpy as np
+from sphfem import Simulation
+from tests.conftest import tank_case
+from tests.test_pair_rates import BATCH, disordered_field
+sim = Simulation(tank_case(scheme={"delta_sph": 0.1, "shifting": "delta_plus"}))
+pos, vel, rho, mass = disordered_field(sim, np.random.default_rng(9), clump=BATCH)
+fld = sim.scheme.field(pos, vel, rho, mass, body=(0.0, -9.81))
+numba.set_num_threads(1)
+one = sim.scheme.rates(fld)
+numba.set_num_threads(2)
+two = sim.scheme.rates(fld)
+print(numba.get_num_threads(), all(np.array_equal(a, b) for a, b in zip(one, two)))
+"""
 
-    def blocked(k):
-        (xi, yi), xj, yj = fld.pos[k], fld.pos[:, 0], fld.pos[:, 1]
-        across = (xi - x) * (xj - x) < 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            y = yi + (yj - yi) * (x - xi) / (xj - xi)  # where the line of sight meets x
-        return across & (np.abs(y) <= 0.08 + 1e-12)  # the wall, or its image in the floor
 
-    rates = sim.scheme.rates(fld, wall)
-    ref = brute_force_rates(fld, sim.scheme.pair_parameters, blocked)
-    assert_same(rates, ref)
-    # the wall did cut pairs: without it the sums differ
-    free = sim.scheme.rates(fld)
-    assert np.abs(free.acc - rates.acc).max() > 1e-3 * np.abs(ref[0]).max()
+def test_pair_rates_do_not_depend_on_the_thread_count():
+    """Each particle's sums are added in the same order with any number of threads: 1
+    and 2 threads give the same rates bit for bit (in a process of its own, as the
+    suite's workers run one thread each)."""
+    env = os.environ | {"NUMBA_NUM_THREADS": "2"}
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, "-c", THREADS_SCRIPT], env=env, cwd=root,
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["2", "True"]

@@ -93,27 +93,29 @@ def test_shift_equals_its_formula(kernel):
 
 
 def test_shifting_moves_positions_only():
-    """Mass and momentum exactly: one step from the same sloshing state with and without
-    shifting gives the same masses, half-step velocities and densities bit for bit, and
-    positions that differ by the shift alone."""
-    base = tank_case(end_time=0.2, motion={"x": {"type": "harmonic", "amplitude": 0.01,
-                                                 "frequency": 2.4}})  # fmt: skip
+    """Mass and momentum exactly: one step from a sloshing state with the step's shift and
+    with it left out gives the same masses, half-step velocities and densities bit for
+    bit, and positions that differ by the shift alone. And the rates do not depend on
+    whether the scheme shifts: the pair loop is compiled apart for each (its sums the
+    same, its fused multiply-adds not always), so they agree to round-off, 1e-13."""
+    motion = {"x": {"type": "harmonic", "amplitude": 0.01, "frequency": 2.4}}
+    base = tank_case(end_time=0.2, motion=motion)
     sim = Simulation(base)
     sim.run()
     moved = sim.state
-    results = []
-    for shifting in ("none", "delta_plus"):
-        case = tank_case(
-            end_time=0.2,
-            scheme={"shifting": shifting},
-            motion={"x": {"type": "harmonic", "amplitude": 0.01, "frequency": 2.4}},
-        )
-        s = Simulation(case)
-        kin = s.motion.kinematics(moved.t)
-        fld, vel_n, rho_n, acc, drho, drift = s.fluid_rates(moved, kin)
-        dt = s.time_step(vel_n, acc)
-        results.append((s.advance(moved, kin, vel_n, acc, drho, drift, dt), drift))
-    (plain, _), (shifted, drift) = results
+    sims = [Simulation(tank_case(end_time=0.2, scheme={"shifting": shifting}, motion=motion))
+            for shifting in ("none", "delta_plus")]  # fmt: skip
+    kin = sims[1].motion.kinematics(moved.t)
+    rates = [s.fluid_rates(moved, kin) for s in sims]
+    for name in ("acc", "drho", "xsph"):
+        plain, shifting = ((r.drift.xsph if name == "xsph" else getattr(r, name)) for r in rates)
+        assert np.abs(plain - shifting).max() <= 1e-13 * np.abs(plain).max(), name
+    s = sims[1]
+    fld, vel_n, rho_n, acc, drho, drift = rates[1]
+    dt = s.time_step(vel_n, acc)
+    shifted = s.advance(moved, kin, vel_n, acc.copy(), drho, drift, dt)
+    unshifted = drift._replace(shift=np.zeros_like(drift.shift))
+    plain = s.advance(moved, kin, vel_n, acc.copy(), drho, unshifted, dt)
     assert np.array_equal(plain.mass, shifted.mass)
     assert np.array_equal(plain.vel, shifted.vel)
     assert np.array_equal(plain.rho, shifted.rho)

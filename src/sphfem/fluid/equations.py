@@ -27,15 +27,21 @@ shifting     dr_i     = -S h^2 sum_j [1 + R (W_ij / W(dx))^4] Vbar_ij grad_i W_i
              -grad C at a cut particle, else towards its cut neighbours. |dr| is capped at
              SHIFT_CAP h.
 
-How the loop runs (faster than testing and summing each candidate in turn:
-docs/performance.md): each particle gathers the indices of its neighbours (within 2h,
-from the rows of cells the support reaches) into its thread's scratch, writing every
-candidate and keeping it by advancing a count, with no branch on the distance for the
-flow's disorder to mispredict; then copies what the terms read of them side by side,
-and sums over them in one branch-free loop that the compiler vectorises (four pairs at
-once with AVX2). The loop is compiled for each kernel, with or without shifting and
-delta-SPH: a switch read at run time kept it from vectorising. Quotients of one
-particle (P/rho^2, m/rho) are taken once a particle, not once a pair.
+How the loop runs (docs/performance.md): each pair is taken once, and its terms go to
+both particles (each is the other's with i and j swapped, r_ji = -r_ij, v_ji = -v_ij):
+a particle finds the pairs of its half stencil, the rest of its own row of cells and
+the rows above (cells are numbered row by row). It gathers their indices (within 2h)
+into its thread's scratch, writing every candidate and keeping it by advancing a
+count, with no branch on the distance for the flow's disorder to mispredict; then
+copies what the terms read of them side by side, sums over them in one branch-free
+loop that the compiler vectorises (four pairs at once with AVX2), and adds each
+second particle's terms to its sums. Threads take bands of columns of cells, the even
+bands at once, then the odd, so that no two add to the same particle at once, and every
+particle's sums are added in the same order whatever the thread count: the rates are
+the same bit for bit with any number of threads. The loop is compiled for each kernel,
+with or without shifting and delta-SPH: a switch read at run time kept it from
+vectorising. Quotients of one particle (P/rho^2, m/rho) are taken once a particle, not
+once a pair.
 
 A pair whose line of sight crosses a blocking segment (a thin solid, see
 `sphfem.fluid.blockers`) is skipped in all sums; a particle tries its own list
@@ -139,81 +145,98 @@ def blocked_pair(xi, yi, xj, yj, blocking, k, m):
     return False
 
 
-# The neighbours a particle gathers at once (about 25 within 2h at h = 1.33 dx); a
-# particle with more sums them in batches.
+# The pairs a particle gathers at once (about 12 in its half stencil within 2h at
+# h = 1.33 dx); a particle with more sums them in batches.
 BATCH = 96
-# A thread's scratch, a row each of what the pair terms read of one batch of neighbours
+# A thread's scratch, a row each of what the pair terms read of one batch of pairs
 DX, DY, R2, DU, DW, MASS, RHO, P_RHO2, SOUND, DYN, VOL, DIVR = range(12)
 SCRATCH_ROWS = 12
 # A particle's record, one row of RECORD a particle, as its neighbours read it
 R_U, R_W, R_MASS, R_RHO, R_P_RHO2, R_SOUND, R_VOL, R_DIVR = range(8)
 RECORD = 8
-SUMS = 15  # the sums add_batch_sums adds to
+# A particle's sums, one row of SUMS a particle: drho, acc, XSPH, grad C, the shifting,
+# div r, the count of its neighbours cut at the last step, the sum towards them, and the
+# close pairs' push
+SUMS = 15
+S_DRHO, S_AX, S_AY, S_SX, S_SY, S_GX, S_GY, S_HX, S_HY, S_DIVR, S_CUT, S_TX, S_TY, S_QX, S_QY = (
+    range(SUMS)
+)
 
 
 @njit(cache=True, inline="always")
-def pair_sum(kernel, h, prm, shifting, diffusing, nb, q, rhoi, pi_rho2, ci, di):
-    """Neighbour q's contributions to particle i's sums (pair_rates): (drho, acc x, y,
-    XSPH x, y, grad C x, y, the shifting's x, y, div r, whether j was cut at the last
-    step (its div r below SURFACE_DIV_R), towards j then x, y, whether the pair is
-    closer than the pair distance). No branches, so that the loop over a particle's
-    neighbours vectorises; the per-particle quotients (P_j/rho_j^2, m_j/rho_j) come
-    with the neighbour, as a division costs what ten multiplications do."""
+def pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci, di, vi, cut_i,
+              back):  # fmt: skip
+    """Pair q's contributions to both its particles: to i, the particle whose half
+    stencil found the pair, the tuple (drho, acc x, y, XSPH x, y, grad C x, y, the
+    shifting's x, y, div r, whether j was cut at the last step (its div r below
+    SURFACE_DIV_R), towards j then x, y, whether the pair is closer than the pair
+    distance); to j, into column q of `back` (rows S_DRHO to S_TY), the same terms with i
+    and j swapped, so that the kernel, its gradient, the divisions and the viscosity are
+    taken once a pair. No branches, so that the loop over a batch vectorises; the
+    per-particle quotients (P_j/rho_j^2, m_j/rho_j) come with the neighbour, as a
+    division costs what ten multiplications do."""
     dx, dy, r2, du, dw = nb[DX, q], nb[DY, q], nb[R2, q], nb[DU, q], nb[DW, q]
     mj, rhoj = nb[MASS, q], nb[RHO, q]
     r = math.sqrt(r2)
-    fr = dwdr_of(kernel, r, h) / r  # grad_i W = fr * r_ij
-    vdotr = du * dx + dw * dy
-    drho = continuity(mj, vdotr, fr)
+    fr = dwdr_of(kernel, r, h) / r  # grad_i W = fr * r_ij = -grad_j W
+    vdotr = du * dx + dw * dy  # v_ji . r_ji too
     inv_rhobar = 2.0 / (rhoi + rhoj)
     cbar = 0.5 * (ci + nb[SOUND, q])
     visc = artificial_viscosity(vdotr, r2, h, prm.eta2h2, prm.alpha, prm.beta, cbar, inv_rhobar)
-    coef = momentum(mj, pi_rho2, nb[P_RHO2, q], visc, fr)
     wij = w_of(kernel, r, h)
-    sfac = xsph_weight(mj, inv_rhobar, wij)
+    # momentum's coefficient of r_ij for i, of r_ji = -r_ij for j
+    coef_i = momentum(mj, pi_rho2, nb[P_RHO2, q], visc, fr)
+    coef_j = momentum(mi, nb[P_RHO2, q], pi_rho2, visc, fr)
+    drho_i = continuity(mj, vdotr, fr)
+    drho_j = continuity(mi, vdotr, fr)
     if diffusing:  # a constant of the compilation, as is shifting
-        drho += density_diffusion(prm.delta_coef, di, nb[DYN, q], fr, nb[VOL, q])
+        dj = nb[DYN, q]
+        drho_i += density_diffusion(prm.delta_coef, di, dj, fr, nb[VOL, q])
+        drho_j += density_diffusion(prm.delta_coef, dj, di, fr, vi)
+    sfac_i = xsph_weight(mj, inv_rhobar, wij)
+    sfac_j = xsph_weight(mi, inv_rhobar, wij)
+    back[S_DRHO, q] = drho_j
+    back[S_AX, q] = -coef_j * dx
+    back[S_AY, q] = -coef_j * dy
+    back[S_SX, q] = sfac_j * du
+    back[S_SY, q] = sfac_j * dw
     gx = gy = shx = shy = dvr = was_cut = tx = ty = close = 0.0
     if shifting:
-        vf = concentration_weight(mj, inv_rhobar, fr)
-        gx = vf * dx
-        gy = vf * dy
-        vf *= anti_clumping(wij, prm.w_dx, prm.shift_r)
-        shx = vf * dx
-        shy = vf * dy
+        vf_i = concentration_weight(mj, inv_rhobar, fr)
+        vf_j = concentration_weight(mi, inv_rhobar, fr)
+        gx = vf_i * dx
+        gy = vf_i * dy
+        clump = anti_clumping(wij, prm.w_dx, prm.shift_r)
+        shx = clump * gx
+        shy = clump * gy
         dvr = divergence_of_position(nb[VOL, q], fr, r2)
         was_cut = 1.0 if nb[DIVR, q] < SURFACE_DIV_R else 0.0
         tx = -was_cut * wij * dx
         ty = -was_cut * wij * dy
         close = 1.0 if r < prm.pair_distance else 0.0
+        back[S_GX, q] = -vf_j * dx
+        back[S_GY, q] = -vf_j * dy
+        back[S_HX, q] = -clump * vf_j * dx
+        back[S_HY, q] = -clump * vf_j * dy
+        back[S_DIVR, q] = divergence_of_position(vi, fr, r2)
+        back[S_CUT, q] = cut_i
+        back[S_TX, q] = cut_i * wij * dx
+        back[S_TY, q] = cut_i * wij * dy
     return (
-        drho, coef * dx, coef * dy, -sfac * du, -sfac * dw, gx, gy, shx, shy, dvr,
+        drho_i, coef_i * dx, coef_i * dy, -sfac_i * du, -sfac_i * dw, gx, gy, shx, shy, dvr,
         was_cut, tx, ty, close,
     )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def close_pairs_push(nb, count, mi, pair_distance):
-    """The term (x, y) that parts the pairs closer than pair_distance among the first
-    `count` neighbours: the lack (pair_distance - r) along the pair's line, shared by
-    mass. Rare, so it runs as a loop of its own only where a batch held such a pair,
-    which keeps its divisions out of the vectorised loop."""
-    qx = qy = 0.0
-    d2 = pair_distance * pair_distance
-    for q in range(count):
-        if nb[R2, q] < d2:
-            lack = pair_lack(pair_distance, math.sqrt(nb[R2, q]), mi, nb[MASS, q])
-            qx += lack * nb[DX, q]
-            qy += lack * nb[DY, q]
-    return qx, qy
-
-
-@njit(cache=True, inline="always")
-def add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec, k, sums):
-    """The sums over the first `count` neighbours in the scratch nb of sorted particle k
-    (the tuple of pair_sum, with the close pairs' push (x, y) in place of their count).
-    What the pair terms read of the neighbours is first copied beside them, so that the
-    loop over them reads unit-stride and vectorises."""
+def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, f, rec, k,
+                   sums):  # fmt: skip
+    """The first `count` pairs (k, index[q]) of the scratch: copies what the terms read of
+    the second particles beside them, so that the loop over them reads unit-stride and
+    vectorises, sums the terms, and adds k's to its row of `sums` and each second
+    particle's to its own (sums: one row of SUMS a sorted particle). The close pairs'
+    push, rare, runs as a loop of its own only where a batch held such a pair, which
+    keeps its divisions out of the vectorised loop."""
     ui, wi = rec[k, R_U], rec[k, R_W]
     xi, yi = f.pos[k, 0], f.pos[k, 1]
     for q in range(count):
@@ -235,10 +258,13 @@ def add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec
             nb[VOL, q] = rec[j, R_VOL]
         if shifting:
             nb[DIVR, q] = rec[j, R_DIVR]
-    rhoi, pi_rho2, ci, di = rec[k, R_RHO], rec[k, R_P_RHO2], rec[k, R_SOUND], f.dyn[k]
+    mi, rhoi, pi_rho2, ci = rec[k, R_MASS], rec[k, R_RHO], rec[k, R_P_RHO2], rec[k, R_SOUND]
+    di, vi = f.dyn[k], rec[k, R_VOL]
+    cut_i = 1.0 if rec[k, R_DIVR] < SURFACE_DIV_R else 0.0
     dr = ax = ay = sx = sy = gcx = gcy = shx = shy = dvr = cut = tx = ty = close = 0.0
     for q in range(count):
-        t = pair_sum(kernel, h, prm, shifting, diffusing, nb, q, rhoi, pi_rho2, ci, di)
+        t = pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci, di,
+                      vi, cut_i, back)  # fmt: skip
         dr += t[0]
         ax += t[1]
         ay += t[2]
@@ -253,11 +279,25 @@ def add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec
         tx += t[11]
         ty += t[12]
         close += t[13]
-    qx = qy = 0.0
+    n_back = SUMS - 2 if shifting else 5  # the push (S_QX, S_QY) is added below
+    for q in range(count):
+        j = index[q]
+        for s in range(n_back):
+            sums[j, s] += back[s, q]
     if close > 0.0:
-        qx, qy = close_pairs_push(nb, count, f.mass[k], prm.pair_distance)
-    for s, v in enumerate((dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty, qx, qy)):
-        sums[s] += v
+        d2 = prm.pair_distance * prm.pair_distance
+        for q in range(count):
+            if nb[R2, q] < d2:
+                r = math.sqrt(nb[R2, q])
+                mj = nb[MASS, q]
+                lack_i = pair_lack(prm.pair_distance, r, mi, mj)
+                lack_j = pair_lack(prm.pair_distance, r, mj, mi)
+                sums[k, S_QX] += lack_i * nb[DX, q]
+                sums[k, S_QY] += lack_i * nb[DY, q]
+                sums[index[q], S_QX] -= lack_j * nb[DX, q]
+                sums[index[q], S_QY] -= lack_j * nb[DY, q]
+    for s, v in enumerate((dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty)):
+        sums[k, s] += v
 
 
 @functools.cache
@@ -265,18 +305,22 @@ def pair_rates_of(kernel, shifting, diffusing):
     """pair_rates compiled for one kernel (kernel.CUBIC_SPLINE or WENDLAND_C2), with or
     without particle shifting and delta-SPH's diffusion, each a constant of its
     compilation (compiled when first asked for): read from the parameters at run time,
-    any of the three kept the compiler from vectorising the sums over neighbours."""
+    any of the three kept the compiler from vectorising the sums over pairs."""
     KERNEL, SHIFTING, DIFFUSING = kernel, shifting, diffusing
 
     @njit(cache=True, parallel=True, fastmath=True)
     def pair_rates(f, grid, prm, blocking, out):
         """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
         arrays in cell order; f.order[k] is the original index of sorted particle k, and
-        original indices < f.n_fluid are fluid particles, the rest ghosts) into out (Rates),
-        with the cell grid's search tuple `grid`, the constants prm (PairParameters) and
-        the blocking segments (Blocking). Every particle gathers from its own neighbours,
-        so the result does not depend on the thread count.
-        """
+        original indices < f.n_fluid are fluid particles, the rest ghosts) into out
+        (Rates), with the cell grid's search tuple `grid`, the constants prm
+        (PairParameters) and the blocking segments (Blocking). A pair of two ghosts is
+        skipped; a ghost's own sums are dropped.
+
+        The particles are taken in bands of 2 reach columns of cells, the even bands at
+        once, then the odd: a band adds to the sums of its own columns and of reach
+        columns either side, so two bands at once never add to the same particle, and
+        each particle's sums are added in the same order whatever the thread count."""
         x0, y0, cell_size, nx, ny, reach = grid
         pos, vel, rho, pres, mass, sound = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound
         order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
@@ -300,79 +344,86 @@ def pair_rates_of(kernel, shifting, diffusing):
             rec[k, R_SOUND] = sound[k]
             rec[k, R_VOL] = mass[k] / rho[k]
             rec[k, R_DIVR] = divr_prev[k]
-        # in chunks of particles, each with its thread's scratch
-        chunk = 64
-        for c in prange((n + chunk - 1) // chunk):
-            nb = np.empty((SCRATCH_ROWS, BATCH))
-            index = np.empty(BATCH, dtype=np.int64)
-            sums = np.empty(SUMS)  # (drho, acc, XSPH, grad C, shift, div r, cut count,
-            # towards the cut, push), as add_batch_sums adds them
-            for k in range(c * chunk, min(n, (c + 1) * chunk)):
-                i = order[k]
-                if i >= n_fluid:
-                    continue
-                xi, yi = pos[k, 0], pos[k, 1]
-                sums[:] = 0.0
-                count = 0
-                # the stencil's rows, each whole: trimming a row to the support's chord
-                # tested fewer candidates but cost more than it saved (its square root
-                # and divisions, docs/performance.md)
-                jx0, jx1, jy0, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
-                blocked_somewhere = blocking.end[k] > blocking.begin[k]
-                for jy in range(jy0, jy1 + 1):
-                    # the cells of a stencil row are contiguous in cell order
-                    for m in range(cell_start[jy * nx + jx0], cell_start[jy * nx + jx1 + 1]):
-                        # gathered into the scratch: the neighbours within 2h, not
-                        # itself nor coincident, not cut off by a solid. A candidate is
-                        # written whether it is one or not, and kept by advancing the
-                        # count: no branch for the flow's disorder to mispredict
-                        dx = xi - pos[m, 0]
-                        dy = yi - pos[m, 1]
-                        r2 = dx * dx + dy * dy
-                        index[count] = m
-                        keep = (r2 < r2max) & (r2 > 0.0)
-                        if blocked_somewhere and keep:
-                            keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1], blocking, k, m)
-                        count += keep
-                        if count == BATCH:
-                            add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index,
-                                           count, f, rec, k, sums)  # fmt: skip
-                            count = 0
-                add_batch_sums(kernel, h, prm, shifting, diffusing, nb, index, count, f, rec,
-                               k, sums)  # fmt: skip
-                dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty, qx, qy = sums
-                if shifting:
-                    shx *= -prm.shift_coef
-                    shy *= -prm.shift_coef
-                    ox, oy = 0.0, 0.0
-                    if dvr < SURFACE_DIV_R:
-                        ox, oy = -gcx, -gcy
-                    elif cut > 0.0:
-                        ox, oy = tx, ty
-                    nn = math.sqrt(ox * ox + oy * oy)
-                    if nn > 0.0:
-                        # the whole normal part: keeping its inward half (a particle may
-                        # move into the water) ratchets surface particles inwards, and a
-                        # resting column on a plate sank 5.4 mm/s so
-                        normal_part = (shx * ox + shy * oy) / nn
-                        shx -= normal_part * ox / nn
-                        shy -= normal_part * oy / nn
-                    # the close pairs' push after the projection, not projected, so that
-                    # a pair along a face's normal parts too
-                    shx += PAIR_RELAX * qx
-                    shy += PAIR_RELAX * qy
-                    size = math.sqrt(shx * shx + shy * shy)
-                    if size > SHIFT_CAP * h:
-                        shx *= SHIFT_CAP * h / size
-                        shy *= SHIFT_CAP * h / size
-                    shift[i, 0] = shx
-                    shift[i, 1] = shy
-                    divr[i] = dvr
-                acc[i, 0] = ax
-                acc[i, 1] = ay
-                drho[i] = dr
-                xsph[i, 0] = xsph_eps * sx
-                xsph[i, 1] = xsph_eps * sy
+        sums = np.zeros((n, SUMS))
+        width = 2 * reach
+        n_bands = (nx + width - 1) // width
+        for phase in range(2):
+            for b2 in prange((n_bands - phase + 1) // 2):
+                band = 2 * b2 + phase
+                bx0 = band * width
+                bx1 = min(bx0 + width, nx) - 1
+                nb = np.empty((SCRATCH_ROWS, BATCH))
+                back = np.empty((SUMS, BATCH))
+                index = np.empty(BATCH, dtype=np.int64)
+                for cy in range(ny):
+                    for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
+                        xi, yi = pos[k, 0], pos[k, 1]
+                        fluid_k = order[k] < n_fluid
+                        jx0, jx1, _, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+                        blocked_somewhere = blocking.end[k] > blocking.begin[k]
+                        count = 0
+                        for jy in range(cy, jy1 + 1):
+                            # the rest of its own row, then the rows above: each pair
+                            # once (cells are numbered row by row)
+                            first = k + 1 if jy == cy else cell_start[jy * nx + jx0]
+                            for m in range(first, cell_start[jy * nx + jx1 + 1]):
+                                # gathered into the scratch: the pairs within 2h, not
+                                # coincident, not of two ghosts, not cut off by a solid.
+                                # A candidate is written whether it is one or not, and
+                                # kept by advancing the count: no branch for the flow's
+                                # disorder to mispredict
+                                dx = xi - pos[m, 0]
+                                dy = yi - pos[m, 1]
+                                r2 = dx * dx + dy * dy
+                                index[count] = m
+                                keep = (r2 < r2max) & (r2 > 0.0) & (fluid_k | (order[m] < n_fluid))
+                                if blocked_somewhere and keep:
+                                    keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1],
+                                                            blocking, k, m)  # fmt: skip
+                                count += keep
+                                if count == BATCH:
+                                    add_pair_batch(kernel, h, prm, shifting, diffusing, nb,
+                                                   back, index, count, f, rec, k, sums)  # fmt: skip
+                                    count = 0
+                        add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index,
+                                       count, f, rec, k, sums)  # fmt: skip
+        for k in prange(n):
+            i = order[k]
+            if i >= n_fluid:
+                continue
+            if shifting:
+                shx = -prm.shift_coef * sums[k, S_HX]
+                shy = -prm.shift_coef * sums[k, S_HY]
+                dvr = sums[k, S_DIVR]
+                ox, oy = 0.0, 0.0
+                if dvr < SURFACE_DIV_R:
+                    ox, oy = -sums[k, S_GX], -sums[k, S_GY]
+                elif sums[k, S_CUT] > 0.0:
+                    ox, oy = sums[k, S_TX], sums[k, S_TY]
+                nn = math.sqrt(ox * ox + oy * oy)
+                if nn > 0.0:
+                    # the whole normal part: keeping its inward half (a particle may
+                    # move into the water) ratchets surface particles inwards, and a
+                    # resting column on a plate sank 5.4 mm/s so
+                    normal_part = (shx * ox + shy * oy) / nn
+                    shx -= normal_part * ox / nn
+                    shy -= normal_part * oy / nn
+                # the close pairs' push after the projection, not projected, so that a
+                # pair along a face's normal parts too
+                shx += PAIR_RELAX * sums[k, S_QX]
+                shy += PAIR_RELAX * sums[k, S_QY]
+                size = math.sqrt(shx * shx + shy * shy)
+                if size > SHIFT_CAP * h:
+                    shx *= SHIFT_CAP * h / size
+                    shy *= SHIFT_CAP * h / size
+                shift[i, 0] = shx
+                shift[i, 1] = shy
+                divr[i] = dvr
+            acc[i, 0] = sums[k, S_AX]
+            acc[i, 1] = sums[k, S_AY]
+            drho[i] = sums[k, S_DRHO]
+            xsph[i, 0] = xsph_eps * sums[k, S_SX]
+            xsph[i, 1] = xsph_eps * sums[k, S_SY]
 
     return pair_rates
 
