@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sphfem.coupling.contact import find_invaders
+from sphfem.coupling.step import indices_of
 from sphfem.geometry import points_near
 from sphfem.solid.mesh import plate_mesh
 from tests.conftest import distances_to_segments
@@ -372,3 +373,17 @@ def test_contact_passes_settle_where_the_latest_invaders_alone_would_cycle():
     _, _, _, normal, _ = find_invaders(d["pos"][part], x_new, d["faces"], 2 * float(d["radius"]),
                                        np.ones(len(part), dtype=bool))  # fmt: skip
     assert np.all(np.einsum("ij,ij->i", du_p, normal) >= 0.0)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(0, 200), st.integers(0, 60), st.integers(0, 2**32 - 1))
+def test_the_last_contact_finds_its_particles_after_a_renumbering(n, n_wanted, seed):
+    """Where each of the last step's contact particles is now (settle_last_contact), by
+    identity, against a search of the identities one by one; an identity no longer there
+    (a spilled particle) is -1."""
+    rng = np.random.default_rng(seed)
+    ids = rng.permutation(3 * n + 1)[:n]  # distinct, with gaps (particles removed)
+    wanted = rng.integers(0, 3 * n + 5, n_wanted)
+    listed = ids.tolist()
+    expected = [listed.index(w) if w in listed else -1 for w in wanted.tolist()]
+    assert indices_of(ids, wanted).tolist() == expected

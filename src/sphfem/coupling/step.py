@@ -144,20 +144,30 @@ def settle_last_contact(link, dt, ids, vel, mass, acc, kick):
     dt_last = float(link.last_contact_dt[0])
     if len(last_ids) == 0 or dt == dt_last:
         return np.zeros(2)
-    if ids is None:
-        where = last_ids
-    else:
-        index_of = np.full(int(ids.max()) + 1 if len(ids) else 0, -1, dtype=np.int64)
-        index_of[ids] = np.arange(len(ids))
-        found = last_ids < len(index_of)
-        where = np.full(len(last_ids), -1, dtype=np.int64)
-        where[found] = index_of[last_ids[found]]
+    where = last_ids if ids is None else indices_of(ids, last_ids)
     kept = where >= 0  # a particle removed since (spilled) takes its momentum with it
     where, dv = where[kept], -0.5 * (1.0 - dt / dt_last) * last_dv[kept]
     vel[where] += dv
     if acc is not None:
         acc[where] += dv / kick
     return mass[where] @ dv
+
+
+@njit(cache=True)
+def indices_of(ids, wanted):
+    """The index in `ids` (distinct non-negative identities) of each of `wanted`, -1 for
+    one not among them. Compiled: in NumPy its inverse map cost some 60 us a step."""
+    size = 0
+    for i in range(ids.shape[0]):
+        size = max(size, ids[i] + 1)
+    index_of = np.full(size, -1, dtype=np.int64)
+    for i in range(ids.shape[0]):
+        index_of[ids[i]] = i
+    where = np.full(wanted.shape[0], -1, dtype=np.int64)
+    for q in range(wanted.shape[0]):
+        if wanted[q] < size:
+            where[q] = index_of[wanted[q]]
+    return where
 
 
 def reference_passes(
