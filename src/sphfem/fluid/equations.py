@@ -335,7 +335,10 @@ def pair_rates_of(kernel, shifting, diffusing):
         # particle, with the quotients P / rho^2 and m / rho once a particle, not once a
         # pair; delta-SPH's dyn, read only when diffusing, stays in the field
         rec = np.empty((n, RECORD))
+        # each particle's sums, zeroed in the parallel loop rather than by np.zeros
+        sums = np.empty((n, SUMS))
         for k in prange(n):
+            sums[k, :] = 0.0
             rec[k, R_U] = vel[k, 0]
             rec[k, R_W] = vel[k, 1]
             rec[k, R_MASS] = mass[k]
@@ -344,7 +347,6 @@ def pair_rates_of(kernel, shifting, diffusing):
             rec[k, R_SOUND] = sound[k]
             rec[k, R_VOL] = mass[k] / rho[k]
             rec[k, R_DIVR] = divr_prev[k]
-        sums = np.zeros((n, SUMS))
         width = 2 * reach
         n_bands = (nx + width - 1) // width
         for phase in range(2):
@@ -437,6 +439,7 @@ def pair_rates(f, grid, prm, blocking, out):
 
 
 def allocate_rates(n) -> Rates:
-    """The arrays pair_rates fills for n fluid particles (shift 0 and div r 2, the full
-    kernel's, when shifting is off)."""
-    return Rates(np.zeros((n, 2)), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2)), np.full(n, 2.0))
+    """The arrays pair_rates fills for n fluid particles: acc, drho and XSPH left
+    unset, as it writes every fluid particle's; shift 0 and div r 2, the full kernel's,
+    which it writes only when shifting."""
+    return Rates(np.empty((n, 2)), np.empty(n), np.empty((n, 2)), np.zeros((n, 2)), np.full(n, 2.0))
