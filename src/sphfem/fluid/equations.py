@@ -53,6 +53,7 @@ import functools
 import math
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -300,6 +301,32 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
         sums[k, s] += v
 
 
+@njit(cache=True)
+def band_groups(cell_start, nx, ny, width, phase, groups):
+    """The bands phase, phase + 2, ... of `width` columns of cells (of an nx by ny grid,
+    cell_start as the cell sort gives it) in `groups` runs of neighbouring bands with
+    about as many particles each: run g holds the bands phase + 2 q for q in
+    runs[g]:runs[g + 1]."""
+    n_bands = (nx + width - 1) // width
+    count = (n_bands - phase + 1) // 2
+    weight = np.zeros(count, dtype=np.int64)
+    for q in range(count):
+        bx0 = (phase + 2 * q) * width
+        bx1 = min(bx0 + width, nx) - 1
+        for cy in range(ny):
+            weight[q] += cell_start[cy * nx + bx1 + 1] - cell_start[cy * nx + bx0]
+    total = weight.sum()
+    runs = np.full(groups + 1, count, dtype=np.int64)
+    runs[0] = 0
+    before, g = 0, 1  # the particles of the bands before q
+    for q in range(count):
+        while g < groups and before * groups >= g * total:
+            runs[g] = q
+            g += 1
+        before += weight[q]
+    return runs
+
+
 @functools.cache
 def pair_rates_of(kernel, shifting, diffusing):
     """pair_rates compiled for one kernel (kernel.CUBIC_SPLINE or WENDLAND_C2), with or
@@ -309,18 +336,20 @@ def pair_rates_of(kernel, shifting, diffusing):
     KERNEL, SHIFTING, DIFFUSING = kernel, shifting, diffusing
 
     @njit(cache=True, parallel=True, fastmath=True)
-    def pair_rates(f, grid, prm, blocking, out):
+    def pair_rates(f, grid, prm, blocking, out, groups):
         """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
         arrays in cell order; f.order[k] is the original index of sorted particle k, and
         original indices < f.n_fluid are fluid particles, the rest ghosts) into out
         (Rates), with the cell grid's search tuple `grid`, the constants prm
-        (PairParameters) and the blocking segments (Blocking). A pair of two ghosts is
-        skipped; a ghost's own sums are dropped.
+        (PairParameters) and the blocking segments (Blocking), the threads taking
+        `groups` runs of bands (below). A pair of two ghosts is skipped; a ghost's own
+        sums are dropped.
 
         The particles are taken in bands of 2 reach columns of cells, the even bands at
-        once, then the odd: a band adds to the sums of its own columns and of reach
-        columns either side, so two bands at once never add to the same particle, and
-        each particle's sums are added in the same order whatever the thread count."""
+        once, then the odd, each thread a run of neighbouring bands (band_groups): a band
+        adds to the sums of its own columns and of reach columns either side, so two
+        bands at once never add to the same particle, and each particle's sums are added
+        in the same order whatever the thread count."""
         x0, y0, cell_size, nx, ny, reach = grid
         pos, vel, rho, pres, mass, sound = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound
         order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
@@ -329,8 +358,8 @@ def pair_rates_of(kernel, shifting, diffusing):
         acc, drho, xsph, shift, divr = out
         h, xsph_eps = prm.h, prm.xsph
         kernel, shifting, diffusing = KERNEL, SHIFTING, DIFFUSING  # constants
-        n = pos.shape[0]
         r2max = 4.0 * h * h
+        n = pos.shape[0]
         # what a particle's neighbours read of it, in one row of 8 doubles (a cache line) a
         # particle, with the quotients P / rho^2 and m / rho once a particle, not once a
         # pair; delta-SPH's dyn, read only when diffusing, stays in the field
@@ -348,47 +377,52 @@ def pair_rates_of(kernel, shifting, diffusing):
             rec[k, R_VOL] = mass[k] / rho[k]
             rec[k, R_DIVR] = divr_prev[k]
         width = 2 * reach
-        n_bands = (nx + width - 1) // width
+        # the bands of a phase in `groups` runs of neighbouring bands, one a thread, each
+        # with about as many particles: as many bands a thread left one of two threads
+        # idle in the dam break, whose water fills an eighth of the tank's width
         for phase in range(2):
-            for b2 in prange((n_bands - phase + 1) // 2):
-                band = 2 * b2 + phase
-                bx0 = band * width
-                bx1 = min(bx0 + width, nx) - 1
+            runs = band_groups(cell_start, nx, ny, width, phase, groups)
+            for g in prange(groups):
                 nb = np.empty((SCRATCH_ROWS, BATCH))
                 back = np.empty((SUMS, BATCH))
                 index = np.empty(BATCH, dtype=np.int64)
-                for cy in range(ny):
-                    for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
-                        xi, yi = pos[k, 0], pos[k, 1]
-                        fluid_k = order[k] < n_fluid
-                        jx0, jx1, _, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
-                        blocked_somewhere = blocking.end[k] > blocking.begin[k]
-                        count = 0
-                        for jy in range(cy, jy1 + 1):
-                            # the rest of its own row, then the rows above: each pair
-                            # once (cells are numbered row by row)
-                            first = k + 1 if jy == cy else cell_start[jy * nx + jx0]
-                            for m in range(first, cell_start[jy * nx + jx1 + 1]):
-                                # gathered into the scratch: the pairs within 2h, not
-                                # coincident, not of two ghosts, not cut off by a solid.
-                                # A candidate is written whether it is one or not, and
-                                # kept by advancing the count: no branch for the flow's
-                                # disorder to mispredict
-                                dx = xi - pos[m, 0]
-                                dy = yi - pos[m, 1]
-                                r2 = dx * dx + dy * dy
-                                index[count] = m
-                                keep = (r2 < r2max) & (r2 > 0.0) & (fluid_k | (order[m] < n_fluid))
-                                if blocked_somewhere and keep:
-                                    keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1],
-                                                            blocking, k, m)  # fmt: skip
-                                count += keep
-                                if count == BATCH:
-                                    add_pair_batch(kernel, h, prm, shifting, diffusing, nb,
-                                                   back, index, count, f, rec, k, sums)  # fmt: skip
-                                    count = 0
-                        add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index,
-                                       count, f, rec, k, sums)  # fmt: skip
+                for q in range(runs[g], runs[g + 1]):
+                    bx0 = (phase + 2 * q) * width
+                    bx1 = min(bx0 + width, nx) - 1
+                    for cy in range(ny):
+                        for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
+                            xi, yi = pos[k, 0], pos[k, 1]
+                            fluid_k = order[k] < n_fluid
+                            jx0, jx1, _, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
+                            blocked_somewhere = blocking.end[k] > blocking.begin[k]
+                            count = 0
+                            for jy in range(cy, jy1 + 1):
+                                # the rest of its own row, then the rows above: each pair
+                                # once (cells are numbered row by row)
+                                m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
+                                for m in range(m0, cell_start[jy * nx + jx1 + 1]):
+                                    # gathered into the scratch: the pairs within 2h, not
+                                    # coincident, not of two ghosts, not cut off by a solid.
+                                    # A candidate is written whether it is one or not, and
+                                    # kept by advancing the count: no branch for the flow's
+                                    # disorder to mispredict
+                                    dx = xi - pos[m, 0]
+                                    dy = yi - pos[m, 1]
+                                    r2 = dx * dx + dy * dy
+                                    index[count] = m
+                                    fluid_m = order[m] < n_fluid
+                                    keep = (r2 < r2max) & (r2 > 0.0) & (fluid_k | fluid_m)
+                                    if blocked_somewhere and keep:
+                                        keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1],
+                                                                blocking, k, m)  # fmt: skip
+                                    count += keep
+                                    if count == BATCH:
+                                        add_pair_batch(kernel, h, prm, shifting, diffusing,
+                                                       nb, back, index, count, f, rec, k,
+                                                       sums)  # fmt: skip
+                                        count = 0
+                            add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index,
+                                           count, f, rec, k, sums)  # fmt: skip
         for k in prange(n):
             i = order[k]
             if i >= n_fluid:
@@ -434,7 +468,7 @@ def pair_rates(f, grid, prm, blocking, out):
     """The rates of the fluid particles into out: the compiled loop (pair_rates_of) of
     the parameters' kernel, shifting and diffusion."""
     pair_rates_of(int(prm.kernel), prm.shift_coef > 0.0, prm.delta_coef > 0.0)(
-        f, grid, prm, blocking, out
+        f, grid, prm, blocking, out, numba.get_num_threads()
     )
 
 
