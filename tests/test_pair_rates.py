@@ -12,9 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sphfem import Simulation
-from sphfem.fluid.equations import BATCH, PAIR_RELAX, SHIFT_CAP, SURFACE_DIV_R
+from sphfem.fluid.equations import BATCH, PAIR_RELAX, SHIFT_CAP, SURFACE_DIV_R, band_groups
 from sphfem.fluid.kernel import KERNELS, SUPPORT, kernel_gradients, kernel_values
 from tests.conftest import tank_case
 
@@ -148,3 +150,24 @@ def test_pair_rates_do_not_depend_on_the_thread_count():
                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["2", "True"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 12), st.integers(1, 8), st.integers(0, 2**32 - 1))
+def test_the_threads_runs_of_bands_hold_about_as_many_particles(nx, ny, groups, seed):
+    """band_groups splits each phase's bands (every other band of 4 columns) into runs of
+    neighbours that cover them all once, in order, each run within one band's particles
+    of an equal share; the water filling a corner only (as in the dam break) included."""
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(0, 5, nx * ny) * (rng.random(nx * ny) < rng.random())
+    cell_start = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    for phase in (0, 1):
+        runs = band_groups(cell_start, nx, ny, 4, phase, groups)
+        bands = range(phase, (nx + 3) // 4, 2)
+        assert runs[0] == 0 and runs[-1] == len(bands) and np.all(np.diff(runs) >= 0)
+        weight = [sum(counts[cy * nx + 4 * b : cy * nx + min(4 * b + 4, nx)].sum()
+                      for cy in range(ny)) for b in bands]  # fmt: skip
+        share = sum(weight) / groups
+        for g in range(groups):
+            run = sum(weight[runs[g] : runs[g + 1]])
+            assert run <= share + max(weight, default=0)
