@@ -280,7 +280,7 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
         tx += t[11]
         ty += t[12]
         close += t[13]
-    n_back = SUMS - 2 if shifting else 5  # the push (S_QX, S_QY) is added below
+    n_back = S_QX if shifting else S_GX  # the push (S_QX, S_QY) is added below
     for q in range(count):
         j = index[q]
         for s in range(n_back):
@@ -298,7 +298,8 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
                 sums[index[q], S_QX] -= lack_j * nb[DX, q]
                 sums[index[q], S_QY] -= lack_j * nb[DY, q]
     for s, v in enumerate((dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty)):
-        sums[k, s] += v
+        if s < n_back:
+            sums[k, s] += v
 
 
 @njit(cache=True)
@@ -365,7 +366,8 @@ def pair_rates_of(kernel, shifting, diffusing):
         # pair; delta-SPH's dyn, read only when diffusing, stays in the field
         rec = np.empty((n, RECORD))
         # each particle's sums, zeroed in the parallel loop rather than by np.zeros
-        sums = np.empty((n, SUMS))
+        # without shifting, only drho, acc and XSPH (a third of the memory to sweep)
+        sums = np.empty((n, SUMS if shifting else S_GX))
         for k in prange(n):
             sums[k, :] = 0.0
             rec[k, R_U] = vel[k, 0]
