@@ -155,6 +155,8 @@ SCRATCH_ROWS = 12
 # A particle's record, one row of RECORD a particle, as its neighbours read it
 R_U, R_W, R_MASS, R_RHO, R_P_RHO2, R_SOUND, R_VOL, R_DIVR = range(8)
 RECORD = 8
+# The widest band of columns of cells the pair loop's threads take (see pair_rates_of)
+MAX_BAND = 16
 # A particle's sums, one row of SUMS a particle: drho, acc, XSPH, grad C, the shifting,
 # div r, the count of its neighbours cut at the last step, the sum towards them, and the
 # close pairs' push
@@ -368,8 +370,11 @@ def pair_rates_of(kernel, shifting, diffusing):
         # each particle's sums, zeroed in the parallel loop rather than by np.zeros
         # without shifting, only drho, acc and XSPH (a third of the memory to sweep)
         sums = np.empty((n, SUMS if shifting else S_GX))
+        x_lo, x_hi = np.inf, -np.inf  # the particles' extent in x, for the bands below
         for k in prange(n):
             sums[k, :] = 0.0
+            x_lo = min(x_lo, pos[k, 0])
+            x_hi = max(x_hi, pos[k, 0])
             rec[k, R_U] = vel[k, 0]
             rec[k, R_W] = vel[k, 1]
             rec[k, R_MASS] = mass[k]
@@ -378,7 +383,13 @@ def pair_rates_of(kernel, shifting, diffusing):
             rec[k, R_SOUND] = sound[k]
             rec[k, R_VOL] = mass[k] / rho[k]
             rec[k, R_DIVR] = divr_prev[k]
-        width = 2 * reach
+        # bands of at least 2 reach columns; wider where the water spans many (32 bands
+        # across it, up to MAX_BAND columns), so that a band's rows are long enough for the
+        # memory's prefetch: with 4 columns, 10^6 particles of the dam break cost 358 ns
+        # a particle-step, with 16, 312. The width depends on the particles alone, not on
+        # the thread count, and so do the rates
+        columns = int((x_hi - x_lo) / cell_size) + 1 if n > 0 else 0
+        width = min(max(MAX_BAND, 2 * reach), max(2 * reach, columns // 32))
         # the bands of a phase in `groups` runs of neighbouring bands, one a thread, each
         # with about as many particles: as many bands a thread left one of two threads
         # idle in the dam break, whose water fills an eighth of the tank's width
