@@ -350,8 +350,9 @@ def forced_differences(stiff, rigid, columns):
 LEFT_WALL_MISS = (
     "the left wall's surface differs at 2.4 Hz by -4.2 to -7.7 % (mean -5.7 %) over five "
     "runs of the earlier pair loop whose particles were nudged by 0 to 3e-9 m, -4.9 to -7.3 % "
-    "(mean -5.8 %) with the vectorised one (-7.3 % unnudged): the round-off spread "
-    "straddles the 5 % bound and its mean lies beyond it (the right wall: -1.9 to +1.5 %)"
+    "(mean -5.8 %) with the vectorised one (-7.3 % unnudged), -5.9 % unnudged with the "
+    "loop that takes each pair once: the round-off spread straddles the 5 % bound and its "
+    "mean lies beyond it (the right wall: -1.9 to +1.5 %)"
 )
 
 
