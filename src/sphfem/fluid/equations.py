@@ -348,8 +348,9 @@ def pair_rates_of(kernel, shifting, diffusing):
         `groups` runs of bands (below). A pair of two ghosts is skipped; a ghost's own
         sums are dropped.
 
-        The particles are taken in bands of 2 reach columns of cells, the even bands at
-        once, then the odd, each thread a run of neighbouring bands (band_groups): a band
+        The particles are taken in bands of at least 2 reach columns of cells (below),
+        the even bands at once, then the odd, each thread a run of neighbouring bands
+        (band_groups): a band
         adds to the sums of its own columns and of reach columns either side, so two
         bands at once never add to the same particle, and each particle's sums are added
         in the same order whatever the thread count."""
@@ -367,7 +368,7 @@ def pair_rates_of(kernel, shifting, diffusing):
         # particle, with the quotients P / rho^2 and m / rho once a particle, not once a
         # pair; delta-SPH's dyn, read only when diffusing, stays in the field
         rec = np.empty((n, RECORD))
-        # each particle's sums, zeroed in the parallel loop rather than by np.zeros
+        # each particle's sums, zeroed in the parallel loop rather than by np.zeros;
         # without shifting, only drho, acc and XSPH (a third of the memory to sweep)
         sums = np.empty((n, SUMS if shifting else S_GX))
         x_lo, x_hi = np.inf, -np.inf  # the particles' extent in x, for the bands below
