@@ -16,6 +16,7 @@ from pathlib import Path
 import numba
 
 from sphfem import Simulation, load_case
+from sphfem.threads import one_blas_thread
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -54,4 +55,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numba
 
+from sphfem.threads import one_blas_thread
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_coupled import developed_once, restore_solids, run_steps  # noqa: E402
 
@@ -80,4 +82,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

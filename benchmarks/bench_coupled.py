@@ -36,6 +36,7 @@ import numpy as np
 
 from sphfem import Simulation, load_case
 from sphfem.coupling.step import solid_segments
+from sphfem.threads import one_blas_thread
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # name: (case file, overrides); the baffle's tank as tall as the fluid-only one (0.20 m; the
@@ -216,4 +217,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

@@ -21,6 +21,7 @@ import numba
 
 from sphfem.case import load_case
 from sphfem.simulation import Simulation
+from sphfem.threads import one_blas_thread
 
 HEADLINE = Path(__file__).resolve().parents[1] / "examples" / "headline_tank.toml"
 
@@ -82,4 +83,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

@@ -20,6 +20,7 @@ import numba
 from bench_fluid import steps  # the same whole steps (this folder is on the path)
 
 from sphfem import Simulation, load_case
+from sphfem.threads import one_blas_thread
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # the baffle's tank as tall as the fluid-only one (as bench_coupled.py)
@@ -78,4 +79,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

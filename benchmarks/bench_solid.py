@@ -20,6 +20,7 @@ from sphfem.motion import HarmonicSignal
 from sphfem.solid.dynamics import WilsonTheta
 from sphfem.solid.mesh import plate_mesh
 from sphfem.solid.model import Material, Structure
+from sphfem.threads import one_blas_thread
 
 
 def main():
@@ -61,4 +62,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

@@ -17,6 +17,7 @@ from bench_coupled import EXAMPLES, developed
 
 from sphfem import load_case
 from sphfem.coupling.wall_particles import water_wall_forces
+from sphfem.threads import one_blas_thread
 
 
 def main():
@@ -52,4 +53,5 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    with one_blas_thread():  # as Simulation.run steps (sphfem.threads)
+        main()

@@ -41,6 +41,7 @@ from sphfem.fluid.leapfrog import max_norm
 from sphfem.fluid.stepper import Drift, FluidState
 from sphfem.fluid.walls import first_outside, reflect_into_tank
 from sphfem.geometry import first_bad_node
+from sphfem.threads import one_blas_thread
 
 __all__ = ["Drift", "FluidState", "Result", "Simulation", "SimulationUnstable", "run"]
 
@@ -468,19 +469,20 @@ class Simulation:
         wall0 = time.perf_counter()
         steps0 = state.step
         try:
-            while True:
-                kin = self.motion.kinematics(state.t)
-                fld, vel_n, rho_n, acc, drho, drift = self.fluid_rates(state, kin)
-                dt_max = self.time_step(vel_n, acc)
-                finished = state.t >= case.end_time - 1e-12
-                outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
-                if finished:
-                    break
-                dt = land_on(outputs.next_event(case.end_time), state.t, dt_max)
-                state = self.advance(state, kin, vel_n, acc, drho, drift, dt)
-                outputs.after_step(state)
-                if progress is not None:
-                    progress(state)
+            with one_blas_thread():  # the step's small linear algebra (sphfem.threads)
+                while True:
+                    kin = self.motion.kinematics(state.t)
+                    fld, vel_n, rho_n, acc, drho, drift = self.fluid_rates(state, kin)
+                    dt_max = self.time_step(vel_n, acc)
+                    finished = state.t >= case.end_time - 1e-12
+                    outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
+                    if finished:
+                        break
+                    dt = land_on(outputs.next_event(case.end_time), state.t, dt_max)
+                    state = self.advance(state, kin, vel_n, acc, drho, drift, dt)
+                    outputs.after_step(state)
+                    if progress is not None:
+                        progress(state)
         except BaseException as exc:
             # every stop leaves its reason, time, step and place in status.json
             outputs.close(stop=exc, state=state)

@@ -1,0 +1,85 @@
+"""What a run's results owe to its time step: runs of one case that differ in their CFL
+number (or in anything else) set beside a reference run of it, row by row.
+
+    python validation/time_step.py REF RUN [RUN ...] [--after 1.0]
+
+Each argument is a run's folder (its series.csv or series.h5 and case.toml). For each run
+it prints its CFL number, shifting strength, steps, the baffle tip's largest horizontal
+displacement and its RMS over t >= --after (each against the reference's), the RMS of
+the difference between the run's tip series and the reference's over the same span
+(interpolated onto the reference's rows, relative to the reference's RMS), the same for
+the free surface at the left wall (relative to the RMS of its rise above the water's
+depth) and the closest pair of fluid particles after 0.5 s, in spacings. The time-step
+tables of docs/performance.md come from
+
+    sphfem sweep examples/headline_baffle.toml --vary scheme.cfl=0.25,0.3,0.35,0.4 \
+        --vary solids.0.material.young=1e7,1e9 --set resolution.spacing=0.003 \
+        --out docs/study/time_step --workers 2
+    cd docs/study/time_step
+    python ../../../validation/time_step.py scheme.cfl-0.25__solids.0.material.young-1e7 \
+        scheme.cfl-0.*__solids.0.material.young-1e7
+
+(and likewise for 1e9 and the other folders of docs/study/time_step).
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from sphfem.case import load_case
+from sphfem.output.series import read_series
+
+
+def rms(a):
+    return float(np.sqrt(np.mean(a * a)))
+
+
+def compare(ref, run, after):
+    """The figures of `run` (a folder) against `ref` (a folder): a dict of them."""
+    case = load_case(Path(run) / "case.toml")
+    s, r = read_series(run), read_series(ref)
+    depth = max(b.y[1] for b in load_case(Path(ref) / "case.toml").fluid.blocks)
+    late = r["t"] >= after
+    tip_r = r["baffle_ux_tip"][late]
+    tip = np.interp(r["t"][late], s["t"], s["baffle_ux_tip"])
+    eta_r = r["eta_left"][late]
+    eta = np.interp(r["t"][late], s["t"], s["eta_left"])
+    return {
+        "cfl": case.scheme.cfl,
+        "shifting_strength": case.scheme.shifting_strength,
+        "steps": int(s["step"][-1]),
+        "max_tip_mm": 1e3 * float(np.max(np.abs(s["baffle_ux_tip"]))),
+        "max_tip_ref_mm": 1e3 * float(np.max(np.abs(r["baffle_ux_tip"]))),
+        "rms_tip_mm": 1e3 * rms(tip),
+        "rms_tip_ref_mm": 1e3 * rms(tip_r),
+        "tip_difference": rms(tip - tip_r) / rms(tip_r),
+        "surface_difference": rms(eta - eta_r) / rms(eta_r - depth),
+        "closest_pair_dx": float(np.min(s["closest_pair"][s["t"] >= 0.5]))
+        / case.resolution.spacing,
+    }
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("ref")
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--after", type=float, default=1.0, help="the RMS span's start [s]")
+    args = ap.parse_args()
+    print(f"against {args.ref} (t >= {args.after:g} s for the RMS and the differences)")
+    print("| C | S | steps | largest tip [mm] | RMS tip [mm] | tip series' difference | "
+          "left-wall surface's difference | closest pair [dx] |")  # fmt: skip
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for run in args.runs:
+        f = compare(args.ref, run, args.after)
+        print(
+            f"| {f['cfl']:g} | {f['shifting_strength']:g} | {f['steps']:,} | "
+            f"{f['max_tip_mm']:.2f} ({100 * (f['max_tip_mm'] / f['max_tip_ref_mm'] - 1):+.1f} %) | "
+            f"{f['rms_tip_mm']:.3f} ({100 * (f['rms_tip_mm'] / f['rms_tip_ref_mm'] - 1):+.1f} %) | "
+            f"{100 * f['tip_difference']:.1f} % | {100 * f['surface_difference']:.1f} % | "
+            f"{f['closest_pair_dx']:.3f} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
