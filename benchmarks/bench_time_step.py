@@ -19,14 +19,13 @@ The steps run with one BLAS thread, as `Simulation.run` takes them (sphfem.threa
 import argparse
 import contextlib
 import sys
-import time
 from pathlib import Path
 
 import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_coupled import developed_once, restore_solids, run_steps  # noqa: E402
+from bench_coupled import developed_once, restore_solids, run_steps, time_once  # noqa: E402
 
 from sphfem.threads import one_blas_thread  # noqa: E402
 
@@ -53,13 +52,10 @@ def main():
     for _ in range(args.repeats):
         for c, b in runs:  # in turns, so that a slow spell of the machine hits all alike
             sim.fluid.cfl = c
-            restore_solids(sim, solids, state.t)
             with one_blas_thread() if b == "one" else contextlib.nullcontext():
-                t0 = time.perf_counter()
-                end = run_steps(sim, state, args.steps, {"fluid": 0.0, "advance": 0.0})
-                wall = time.perf_counter() - t0
+                wall, simulated, _ = time_once(sim, state, solids, args.steps)
             cost[c, b].append(wall / args.steps)
-            span[c, b].append(wall / (end.t - state.t))
+            span[c, b].append(wall / simulated)
     n = len(state.mass)
     print(f"headline_baffle: particles={n} threads={args.threads} steps={args.steps} "
           f"repeats={args.repeats} from t={state.t:.3f} s")  # fmt: skip

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from sphfem.case import load_case
+from sphfem.metrics import history_error
 from sphfem.output.series import read_series
 
 
@@ -35,26 +36,39 @@ def rms(a):
     return float(np.sqrt(np.mean(a * a)))
 
 
-def compare(ref, run, after):
-    """The figures of `run` (a folder) against `ref` (a folder): a dict of them."""
+class Reference:
+    """The reference run, read once: its series, its water's depth and its span t >= after."""
+
+    def __init__(self, folder, after):
+        self.series = read_series(folder)
+        self.depth = max(b.y[1] for b in load_case(Path(folder) / "case.toml").fluid.blocks)
+        self.late = self.series["t"] >= after
+
+    def column(self, name):
+        """(t, values) of the reference's column over its span."""
+        return self.series["t"][self.late], self.series[name][self.late]
+
+
+def compare(ref: Reference, run):
+    """The figures of `run` (a folder) against the reference: a dict of them."""
     case = load_case(Path(run) / "case.toml")
-    s, r = read_series(run), read_series(ref)
-    depth = max(b.y[1] for b in load_case(Path(ref) / "case.toml").fluid.blocks)
-    late = r["t"] >= after
-    tip_r = r["baffle_ux_tip"][late]
-    tip = np.interp(r["t"][late], s["t"], s["baffle_ux_tip"])
-    eta_r = r["eta_left"][late]
-    eta = np.interp(r["t"][late], s["t"], s["eta_left"])
+    s = read_series(run)
+    t_r, tip_r = ref.column("baffle_ux_tip")
+    tip = np.interp(t_r, s["t"], s["baffle_ux_tip"])
+    _, eta_r = ref.column("eta_left")
+    # the differences interpolated onto the reference's rows (metrics.history_error)
+    tip_diff = history_error(s["t"], s["baffle_ux_tip"], t_r, tip_r).rms
+    eta_diff = history_error(s["t"], s["eta_left"], t_r, eta_r).rms
     return {
         "cfl": case.scheme.cfl,
         "shifting_strength": case.scheme.shifting_strength,
         "steps": int(s["step"][-1]),
         "max_tip_mm": 1e3 * float(np.max(np.abs(s["baffle_ux_tip"]))),
-        "max_tip_ref_mm": 1e3 * float(np.max(np.abs(r["baffle_ux_tip"]))),
+        "max_tip_ref_mm": 1e3 * float(np.max(np.abs(ref.series["baffle_ux_tip"]))),
         "rms_tip_mm": 1e3 * rms(tip),
         "rms_tip_ref_mm": 1e3 * rms(tip_r),
-        "tip_difference": rms(tip - tip_r) / rms(tip_r),
-        "surface_difference": rms(eta - eta_r) / rms(eta_r - depth),
+        "tip_difference": tip_diff / rms(tip_r),
+        "surface_difference": eta_diff / rms(eta_r - ref.depth),
         "closest_pair_dx": float(np.min(s["closest_pair"][s["t"] >= 0.5]))
         / case.resolution.spacing,
     }
@@ -70,8 +84,9 @@ def main():
     print("| C | S | steps | largest tip [mm] | RMS tip [mm] | tip series' difference | "
           "left-wall surface's difference | closest pair [dx] |")  # fmt: skip
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    ref = Reference(args.ref, args.after)
     for run in args.runs:
-        f = compare(args.ref, run, args.after)
+        f = compare(ref, run)
         print(
             f"| {f['cfl']:g} | {f['shifting_strength']:g} | {f['steps']:,} | "
             f"{f['max_tip_mm']:.2f} ({100 * (f['max_tip_mm'] / f['max_tip_ref_mm'] - 1):+.1f} %) | "

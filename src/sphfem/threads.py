@@ -3,10 +3,8 @@
 The linear algebra of a step is small: the contact's dense systems of tens of rows
 (coupling/passes.py, through Numba's np.linalg, which calls SciPy's LAPACK and BLAS)
 and the solid's few hundred unknowns. BLAS threads never pay there, and OpenBLAS's,
-which spin for a while after each call, take the cores from Numba's workers: on the
-paper's tank with its baffle at C = 0.4 (some 30 contact rows a step), 2 threads,
-16.7-18.3 ms a step with OpenBLAS's own threads against 5.1-7.9 with one
-(benchmarks/bench_time_step.py, docs/performance.md).
+which spin for a while after each call, take the cores from Numba's workers (measured
+with benchmarks/bench_time_step.py --blas both: docs/performance.md, "BLAS threads").
 """
 
 import scipy.linalg.cython_blas  # noqa: F401  loads SciPy's BLAS, so that the limit reaches it
