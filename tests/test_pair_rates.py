@@ -144,12 +144,18 @@ def test_pair_rates_do_not_depend_on_the_thread_count():
     """Each particle's sums are added in the same order with any number of threads: 1
     and 2 threads give the same rates bit for bit (in a process of its own, as the
     suite's workers run one thread each)."""
+    assert run_with_two_threads(THREADS_SCRIPT) == ["2", "True"]
+
+
+def run_with_two_threads(script):
+    """The words `script` prints, run in a Python process of its own with a Numba pool of
+    two threads, from the repository's root."""
     env = os.environ | {"NUMBA_NUM_THREADS": "2"}
     root = Path(__file__).resolve().parents[1]
-    run = subprocess.run([sys.executable, "-c", THREADS_SCRIPT], env=env, cwd=root,
+    run = subprocess.run([sys.executable, "-c", script], env=env, cwd=root,
                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split() == ["2", "True"]
+    return run.stdout.split()
 
 
 @settings(max_examples=60, deadline=None)

@@ -178,6 +178,11 @@ def test_coarse_soft_baffle_runs_without_pairing():
     weighs 1/25 of a particle at this dx and the light baffle goes unstable at 0.16 s
     (docs/soft_baffles.md). Without shifting, on the 4 x 50 mesh, the closest pair falls
     to 0.0005 dx (median 0.011 dx)."""
+    check_coarse_soft_baffle()
+
+
+def check_coarse_soft_baffle(*settings):
+    """The coarse soft baffle's run (above) with `settings` more, and its bounds."""
     case = load_case(
         EXAMPLES / "headline_baffle.toml",
         settings=[
@@ -187,6 +192,7 @@ def test_coarse_soft_baffle_runs_without_pairing():
             "solids.0.elements_through=2",
             "solids.0.elements_along=25",
             "output.snapshot_interval=0",
+            *settings,
         ],
     )
     assert case.shifting == "delta_plus"

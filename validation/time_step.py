@@ -19,7 +19,15 @@ tables of docs/performance.md come from
     python ../../../validation/time_step.py scheme.cfl-0.25__solids.0.material.young-1e7 \
         scheme.cfl-0.*__solids.0.material.young-1e7
 
-(and likewise for 1e9 and the other folders of docs/study/time_step).
+(and likewise for 1e9 and the other folders of docs/study/time_step). The dual time
+stepping's runs there (dual_E1e7, dual_E1e9, paper_dual) are
+
+    sphfem run examples/headline_baffle.toml --out docs/study/time_step/dual_E1e7 \
+        --set 'scheme.time_stepping="dual"' --set resolution.spacing=0.003 \
+        --set solids.0.material.young=1e7 --threads 1
+
+(1e9 likewise; paper_dual without the spacing and the modulus, with 2 threads), each set
+beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25).
 """
 
 import argparse

@@ -63,7 +63,11 @@ def fluid_stepper_from_case(case: Case, motion: TankMotion):
     """The water's stepper, or NoFluid for a case without water."""
     if not case.fluid.blocks:
         return NoFluid(case.solver.time_step)
-    return FluidStepper(scheme_from_case(case), motion, case.gravity, case.scheme.cfl)
+    s = case.scheme
+    return FluidStepper(
+        scheme_from_case(case), motion, case.gravity, s.cfl,
+        dual=s.time_stepping == "dual", advection_reach=s.advection_reach,
+    )  # fmt: skip
 
 
 def initial_state(case: Case) -> FluidState:

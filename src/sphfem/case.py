@@ -126,6 +126,19 @@ class Scheme(Strict):
     shifting_r: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         0.2, description="R, the shift's anti-clumping weight (Sun et al.: 0.2)"
     )
+    time_stepping: Literal["single", "dual"] = Field(
+        "single",
+        description="single: every step evaluates all the rates; dual: dual time stepping, "
+        "the neighbours and the shifting once an advection step, the acoustic terms over its "
+        "frozen pairs in the steps between (faster; docs/performance.md gives its cost and "
+        "accuracy)",
+    )
+    advection_reach: Annotated[float, Field(gt=0.0, le=0.5)] = Field(
+        0.25,
+        description="dual time stepping: a new advection step once a particle has moved "
+        "this many h since the last, or once a particle at a tenth of the sound speed would "
+        "have",
+    )
 
 
 class Harmonic(Strict):

@@ -133,12 +133,13 @@ class Simulation:
         return self.fluid.scheme
 
     # -- one step ------------------------------------------------------------------
-    def fluid_rates(self, state: FluidState, kin):
+    def fluid_rates(self, state: FluidState, kin, fresh=False):
         """(field, v^n, rho^n, acc, drho, drift) at t_n, body forces and the coupling's
-        terms included."""
+        terms included; `fresh`: the field must be the present one (a row measures it; with
+        dual time stepping, an advection step)."""
         if self.scheme is None:
             return self.fluid.rates(state, kin)
-        rates = self.fluid.rates(state, kin, self.blocking_segments())
+        rates = self.fluid.rates(state, kin, self.blocking_segments(), fresh=fresh)
         body_force = self.motion.uniform_body_force(kin, self.case.gravity)
         self.coupling.add_rates(
             self.scheme, state, rates.vel_n, rates.rho_n, body_force, rates.acc, rates.drho
@@ -472,9 +473,10 @@ class Simulation:
             with one_blas_thread():  # the step's small linear algebra (sphfem.threads)
                 while True:
                     kin = self.motion.kinematics(state.t)
-                    fld, vel_n, rho_n, acc, drho, drift = self.fluid_rates(state, kin)
-                    dt_max = self.time_step(vel_n, acc)
                     finished = state.t >= case.end_time - 1e-12
+                    fresh = outputs.measures_at(state.t, finished)
+                    fld, vel_n, rho_n, acc, drho, drift = self.fluid_rates(state, kin, fresh)
+                    dt_max = self.time_step(vel_n, acc)
                     outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
                     if finished:
                         break

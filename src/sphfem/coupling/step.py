@@ -53,7 +53,7 @@ def advance_coupled(
     the face, the face's layer of water sits half a spacing closer than the lattice
     the water starts on, the layer behind it is stretched into tension, and its
     particles pair up (the cubic spline's tensile instability); gap = dx/2 keeps the
-    layer where it starts (docs/coupling_plan.md).
+    layer where it starts (docs/coupling.md).
 
     `link`: the contact's state for this solid between steps (coupling.methods.SolidLink),
     which gathers its impulse and carries its load to the next step.

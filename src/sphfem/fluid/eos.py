@@ -67,3 +67,10 @@ def compressive_energy(rho, mass, rho0, c0):
     rho = np.asarray(rho)
     e = b * (rho**6 / (6.0 * rho0**7) + 1.0 / rho) - 7.0 * b / (6.0 * rho0)
     return float(np.sum(mass * e))
+
+
+@njit(cache=True, inline="always")
+def less_hydrostatic(rho, x, y, bx, by, rho0, c0):
+    """delta-SPH's dyn: the density less its hydrostatic part rho0 (b.r)/c0^2 under the
+    body force b (Fourtakas et al. 2019)."""
+    return rho - rho0 * (bx * x + by * y) / (c0 * c0)

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit, prange
 
 from sphfem.fluid.blockers import bin_blockers, no_blockers, particle_blockers
-from sphfem.fluid.eos import density_of, pressure_of, sound_of, tait_b
+from sphfem.fluid.eos import density_of, less_hydrostatic, pressure_of, sound_of, tait_b
 from sphfem.fluid.equations import (
     PAIR_DISTANCE,
     Blocking,
@@ -21,10 +21,11 @@ from sphfem.fluid.equations import (
     allocate_rates,
     pair_rates,
 )
+from sphfem.fluid.frozen import refreshed_values
 from sphfem.fluid.kernel import CUBIC_SPLINE, SUPPORT, w_of
 from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
 from sphfem.fluid.probes import pressure_at, scan_start, surface_at
-from sphfem.fluid.walls import mirror_ghosts
+from sphfem.fluid.walls import ghost_pressure, mirror_ghosts
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,16 @@ class FluidParameters:
     kernel: int = CUBIC_SPLINE  # sphfem.fluid.kernel.KERNELS
     shift: float = 0.0  # S of the particle shifting (equations.py), 0 = none
     shift_r: float = 0.2  # R, its anti-clumping weight
+
+
+class Ghosts(NamedTuple):
+    """How a field's ghosts were made: every particle's position in original order
+    (fluid, then ghosts), each ghost's source particle and the walls it mirrors
+    (walls.LEFT ... TOP bits)."""
+
+    all_pos: np.ndarray
+    src: np.ndarray
+    flags: np.ndarray
 
 
 class ParticleField(NamedTuple):
@@ -103,16 +114,15 @@ def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, 
             s = src[i - n]
             svel[k, 0] = gvel[i - n, 0]
             svel[k, 1] = gvel[i - n, 1]
-            p = pressure_of(rho[s], rho0, b) + rho[s] * (
-                bx * (all_pos[i, 0] - all_pos[s, 0]) + by * (all_pos[i, 1] - all_pos[s, 1])
-            )
+            gx, gy, sx, sy = all_pos[i, 0], all_pos[i, 1], all_pos[s, 0], all_pos[s, 1]
+            p = ghost_pressure(pressure_of(rho[s], rho0, b), rho[s], gx, gy, sx, sy, bx, by)
             r = density_of(p, rho0, b)
         srho[k] = r
         spres[k] = p
         ssound[k] = sound_of(r, rho0, c0)
         smass[k] = mass[s]
         if with_dyn:
-            sdyn[k] = rho[s] - rho0 * (bx * all_pos[s, 0] + by * all_pos[s, 1]) / (c0 * c0)
+            sdyn[k] = less_hydrostatic(rho[s], all_pos[s, 0], all_pos[s, 1], bx, by, rho0, c0)
     return spos, svel, srho, spres, ssound, smass, sdyn
 
 
@@ -168,8 +178,14 @@ class FluidScheme:
         particle's div r at the last step, for the shifting's surface treatment (a
         ghost takes its source's; None: 2, the full kernel's).
         """
+        return self.field_and_ghosts(pos, vel, rho, mass, body, divr)[0]
+
+    def field_and_ghosts(self, pos, vel, rho, mass, body=(0.0, 0.0), divr=None):
+        """(field, ghosts): the field as `field` makes it, and its ghosts as `refreshed`
+        takes them (Ghosts: every particle's position in original order, each ghost's
+        source and the walls it mirrors)."""
         p, g = self.p, self.grid
-        gpos, gvel, src, _ = mirror_ghosts(
+        gpos, gvel, src, flags = mirror_ghosts(
             pos, vel, p.tank_length, p.tank_height, p.lid, SUPPORT * p.h
         )
         all_pos = np.concatenate([pos, gpos])
@@ -189,7 +205,7 @@ class FluidScheme:
             tait_b(p.rho0, p.c0),
             p.delta_sph > 0.0,
         )
-        return ParticleField(
+        fld = ParticleField(
             pos=spos,
             vel=svel,
             rho=srho,
@@ -208,6 +224,20 @@ class FluidScheme:
                 else np.full(len(all_pos), 2.0)
             ),
         )
+        return fld, Ghosts(all_pos, src, flags)
+
+    def refreshed(self, f: ParticleField, ghosts: "Ghosts", vel, rho, body=(0.0, 0.0)):
+        """The field f, its positions, cell order and masses kept (frozen), with the
+        values of the fluid particles' velocity and density `vel`, `rho` (in the
+        original order f was made from) and its ghosts' from theirs (dual time
+        stepping's acoustic steps)."""
+        p = self.p
+        svel, srho, spres, ssound, sdyn = refreshed_values(
+            ghosts.all_pos, f.order, f.n_fluid, ghosts.src, ghosts.flags, vel, rho,
+            float(body[0]), float(body[1]), p.rho0, p.c0, tait_b(p.rho0, p.c0),
+            p.delta_sph > 0.0,
+        )  # fmt: skip
+        return f._replace(vel=svel, rho=srho, pres=spres, sound=ssound, dyn=sdyn)
 
     def cell_order(self, pos):
         """A permutation that sorts fluid particles by cell (row by row)."""

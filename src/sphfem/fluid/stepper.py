@@ -9,8 +9,10 @@ import math
 from dataclasses import dataclass, replace
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
+from sphfem.fluid.frozen import FrozenPairs, acoustic_rates, frozen_pairs
 from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
 from sphfem.motion import add_body_forces, frame_power
 
@@ -87,23 +89,94 @@ class FluidRates(NamedTuple):
     drift: Drift
 
 
+class Advection(NamedTuple):
+    """What dual time stepping keeps of its last advection step: the field, its ghosts
+    and pairs (frozen), the fluid's positions and identities, div r, the time and the
+    shifting's displacement then."""
+
+    field: object  # solver.ParticleField
+    ghosts: object  # solver.Ghosts
+    pairs: FrozenPairs
+    pos: np.ndarray
+    ids: np.ndarray
+    divr: np.ndarray
+    t: float
+    shift: np.ndarray
+
+
+# The speed that bounds an advection step's span besides the particles' own, in c0: the
+# sound speed is chosen some 10 times the flow's largest, and with frozen pairs nothing
+# holds particles against drifting apart between advection steps (a resting tank whose
+# pairs stayed frozen for 430 steps gained 0.69 J/m of kinetic energy; renewed every 45
+# steps, none)
+REFERENCE_SPEED = 0.1
+
+
 class FluidStepper:
     """Water: the scheme's rates (solver.FluidScheme) with the tank frame's body forces,
-    the CFL step and Monaghan's leap-frog."""
+    the CFL step and Monaghan's leap-frog. With `dual`, dual time stepping (docs/method.md
+    section 2): a full rate evaluation (an advection step) only once a particle has moved
+    `advection_reach` h since the last one, or a particle at c0/10 would have, and the
+    acoustic rates over its frozen pairs (`sphfem.fluid.frozen`) in the steps between."""
 
-    def __init__(self, scheme, motion, gravity, cfl):
+    def __init__(self, scheme, motion, gravity, cfl, dual=False, advection_reach=0.25):
         self.scheme, self.motion, self.gravity, self.cfl = scheme, motion, gravity, cfl
+        self.dual, self.advection_reach = dual, advection_reach
+        self.advection: Advection | None = None
+        self.advection_steps = 0  # full rate evaluations taken (dual time stepping)
 
-    def rates(self, state: FluidState, kin, blockers=None) -> FluidRates:
+    def rates(self, state: FluidState, kin, blockers=None, fresh=False) -> FluidRates:
         """Field and rates at t_n, body forces included; `blockers`: the segments no pair
-        sees across (solver.FluidScheme.rates)."""
+        sees across (solver.FluidScheme.rates). With dual time stepping, `fresh` asks for
+        an advection step (a series row measures the field; a checkpoint restarts from
+        one, so that a resumed run steps as the uninterrupted one)."""
         g, pv = self.gravity, self.motion.pivot
         vel_n, rho_n = state.predicted()
         body = self.motion.uniform_body_force(kin, g)
-        fld = self.scheme.field(state.pos, vel_n, rho_n, state.mass, body, state.divr)
-        acc, drho, xsph, shift, divr = self.scheme.rates(fld, blockers)
+        if self.dual and not fresh and self.holds(state):
+            adv = self.advection
+            sch = self.scheme
+            fld = sch.refreshed(adv.field, adv.ghosts, vel_n, rho_n, body)
+            acc, drho, xsph = acoustic_rates(
+                fld, adv.pairs, sch.grid.search, sch.pair_parameters, numba.get_num_threads()
+            )
+            # the advection step's shift, at each step as at single steps (its strength is
+            # a step's): without it the paper's case's closest pair fell to 0.037 dx
+            # (single steps: 0.117) and its surface parted from theirs (docs/performance.md)
+            drift = Drift(xsph, adv.shift, adv.divr)
+        else:
+            fld, ghosts = self.scheme.field_and_ghosts(
+                state.pos, vel_n, rho_n, state.mass, body, state.divr
+            )
+            acc, drho, xsph, shift, divr = self.scheme.rates(fld, blockers)
+            drift = Drift(xsph, shift, divr)
+            if self.dual:
+                sch = self.scheme
+                pairs = frozen_pairs(
+                    fld, sch.grid.search, sch.pair_parameters, sch.blocking(fld, blockers)
+                )
+                self.advection = Advection(
+                    fld, ghosts, pairs, state.pos.copy(), state.ids, divr, state.t, shift
+                )
+                self.advection_steps += 1
         add_body_forces(acc, state.pos, vel_n, body[0], body[1], kin.omega, kin.alpha, pv[0], pv[1])
-        return FluidRates(fld, vel_n, rho_n, acc, drho, Drift(xsph, shift, divr))
+        return FluidRates(fld, vel_n, rho_n, acc, drho, drift)
+
+    def holds(self, state: FluidState) -> bool:
+        """Whether the last advection step's pairs still serve: the same particles in the
+        same order (the cell order is renewed, water spilled, a run resumed: not), none
+        moved farther than advection_reach h since, nor as long gone as a particle at
+        REFERENCE_SPEED c0 takes for it."""
+        adv = self.advection
+        if adv is None or len(adv.ids) != len(state.ids):
+            return False
+        if adv.ids is not state.ids and not np.array_equal(adv.ids, state.ids):
+            return False
+        p = self.scheme.p
+        reach = self.advection_reach * p.h
+        if state.t - adv.t >= reach / (REFERENCE_SPEED * p.c0):
+            return False
+        return max_norm(state.pos - adv.pos) <= reach
 
     def time_step(self, vel_n, acc):
         """dt_n = C min(h / (c0 + |v|max), sqrt(h / |a|max)) (docs/method.md section 2)."""
@@ -159,7 +232,7 @@ class NoFluid:
     def __init__(self, time_step):
         self.dt = time_step
 
-    def rates(self, state, kin, blockers=None):
+    def rates(self, state, kin, blockers=None, fresh=False):
         return FluidRates(None, None, None, None, None, None)
 
     def time_step(self, vel_n, acc):

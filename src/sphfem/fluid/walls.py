@@ -16,6 +16,14 @@ LEFT, RIGHT, BOTTOM, TOP = 1, 2, 4, 8
 
 
 @njit(cache=True, inline="always")
+def ghost_pressure(p_s, rho_s, gx, gy, sx, sy, bx, by):
+    """A ghost's pressure at (gx, gy): its source's (at (sx, sy)) continued with the
+    hydrostatic gradient grad P = rho b across the wall, P_s + rho_s b.(r_g - r_s), the
+    free-slip wall's dynamic condition dP/dn = rho b.n."""
+    return p_s + rho_s * (bx * (gx - sx) + by * (gy - sy))
+
+
+@njit(cache=True, inline="always")
 def _mirror_axes(x, y, length, height, lid, reach):
     """Which reflections a particle at (x, y) needs: (mx, my) in {0: none, 1: low, 2: high}."""
     mx = 0

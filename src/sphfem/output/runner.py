@@ -53,6 +53,7 @@ class Outputs:
         self.wall_start = self.last_progress = time.perf_counter()
         self.t_start = 0.0
         self.last_checkpoint = None  # its simulated time, once one is written or read
+        self.checkpointed = False  # a checkpoint was written after the last step
         self.checkpoint_bytes = 0  # the size of the last checkpoint (or of the state)
 
     @contextmanager
@@ -160,6 +161,16 @@ class Outputs:
             nxt = min(nxt, self.next_snap)
         return nxt
 
+    def measures_at(self, t, final) -> bool:
+        """Whether this step's field is measured (a series row or a snapshot is due) or
+        its state was just checkpointed (a resumed run starts from it): then the rates
+        come from the present field (dual time stepping's advection step)."""
+        due = self._due(t, self.next_series, final) or self.checkpointed
+        if self.snapshots is not None:
+            due = due or self._due(t, self.next_snap, final)
+        self.checkpointed = False
+        return due
+
     def at_step(self, state, kin, fld, vel_n, rho_n, final):
         t = state.t
         if self._due(t, self.next_series, final):
@@ -207,6 +218,7 @@ class Outputs:
         self.next_ckpt = self._advance(state.t, self.next_ckpt, self.ckpt_dt)
         with self.writing("checkpoint", state, self.checkpoint_bytes):
             self.checkpoint(state)
+        self.checkpointed = True
         self.last_checkpoint = state.t
         self.checkpoint_bytes = (self.folder / "checkpoint.h5").stat().st_size
 

@@ -1,0 +1,238 @@
+"""Dual time stepping's acoustic rates: the pair terms over frozen pairs (docs/method.md,
+section 2, "Dual time stepping").
+
+An advection step finds the pairs, as the pair loop keeps them (half stencil, within 2h,
+not of two ghosts, not cut off by a solid), and keeps each pair's geometry at that
+instant: r_ij, |r_ij|^2, f = (dW/dr)/|r_ij| and W_ij (`frozen_pairs`). The acoustic
+steps that follow take continuity, momentum with Monaghan's viscosity, XSPH and delta-SPH
+over those pairs with the particles' present velocity, density and pressure
+(`acoustic_rates`): the neighbours are not searched and the kernel is not evaluated; the
+shift is the advection step's (`sphfem.fluid.stepper`). At the advection step's own
+instant the acoustic rates are the pair loop's without shifting.
+
+The acoustic loop is the pair loop's: each pair's terms go to both its particles, the
+threads take the same alternate bands of columns of cells (the field's, frozen with the
+pairs), so the rates are the same bit for bit with any thread count.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from sphfem.fluid.eos import density_of, less_hydrostatic, pressure_of, sound_of
+from sphfem.fluid.equations import MAX_BAND, band_groups, blocked_pair
+from sphfem.fluid.kernel import dwdr_of, w_of
+from sphfem.fluid.neighbours import stencil
+from sphfem.fluid.pair_terms import (
+    artificial_viscosity,
+    continuity,
+    density_diffusion,
+    momentum,
+    xsph_weight,
+)
+from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, ghost_pressure
+
+# a frozen pair's geometry, one row a pair: r_ij (x, y), |r_ij|^2, f = (dW/dr)/|r_ij|, W_ij
+GX, GY, GR2, GF, GW = range(5)
+
+
+class FrozenPairs(NamedTuple):
+    """The pairs of an advection step: pairs start[k]:start[k+1] are (k, other[q]) of
+    sorted particle k, with geometry[q] (GX ... GW); `width`, the pair loop's band width
+    at that instant."""
+
+    start: np.ndarray
+    other: np.ndarray
+    geometry: np.ndarray
+    width: int
+
+
+@njit(cache=True, inline="always")
+def _kept(pos, order, n_fluid, blocking, k, m, r2max):
+    dx, dy = pos[k, 0] - pos[m, 0], pos[k, 1] - pos[m, 1]
+    r2 = dx * dx + dy * dy
+    if r2 >= r2max or r2 == 0.0 or (order[k] >= n_fluid and order[m] >= n_fluid):
+        return False
+    if blocking.end[k] > blocking.begin[k]:
+        return not blocked_pair(pos[k, 0], pos[k, 1], pos[m, 0], pos[m, 1], blocking, k, m)
+    return True
+
+
+@njit(cache=True, parallel=True)
+def _frozen_pairs(pos, order, n_fluid, cell_start, grid, h, kernel, blocking):
+    x0, y0, cell_size, nx, ny, reach = grid
+    n = pos.shape[0]
+    r2max = 4.0 * h * h
+    count = np.zeros(n + 1, dtype=np.int64)
+    for k in prange(n):  # count, then fill: each particle writes its own rows
+        jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
+        cy = min(max(int((pos[k, 1] - y0) / cell_size), 0), ny - 1)
+        c = 0
+        for jy in range(cy, jy1 + 1):
+            m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
+            for m in range(m0, cell_start[jy * nx + jx1 + 1]):
+                c += _kept(pos, order, n_fluid, blocking, k, m, r2max)
+        count[k + 1] = c
+    start = np.cumsum(count)
+    other = np.empty(start[n], dtype=np.int64)
+    geometry = np.empty((start[n], 5))
+    for k in prange(n):
+        jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
+        cy = min(max(int((pos[k, 1] - y0) / cell_size), 0), ny - 1)
+        q = start[k]
+        for jy in range(cy, jy1 + 1):
+            m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
+            for m in range(m0, cell_start[jy * nx + jx1 + 1]):
+                if not _kept(pos, order, n_fluid, blocking, k, m, r2max):
+                    continue
+                dx, dy = pos[k, 0] - pos[m, 0], pos[k, 1] - pos[m, 1]
+                r2 = dx * dx + dy * dy
+                r = math.sqrt(r2)
+                other[q] = m
+                geometry[q, GX] = dx
+                geometry[q, GY] = dy
+                geometry[q, GR2] = r2
+                geometry[q, GF] = dwdr_of(kernel, r, h) / r
+                geometry[q, GW] = w_of(kernel, r, h)
+                q += 1
+    return start, other, geometry
+
+
+def frozen_pairs(f, grid, prm, blocking) -> FrozenPairs:
+    """The pairs of the field f (solver.ParticleField) as the pair loop keeps them, with
+    the cell grid's search tuple and the pair parameters (equations.PairParameters)."""
+    start, other, geometry = _frozen_pairs(
+        f.pos, f.order, f.n_fluid, f.cell_start, grid, prm.h, prm.kernel, blocking
+    )
+    reach, cell_size = grid[5], grid[2]
+    if len(f.pos):
+        columns = int((f.pos[:, 0].max() - f.pos[:, 0].min()) / cell_size) + 1
+    else:
+        columns = 0
+    # the pair loop's bands (equations.pair_rates_of)
+    width = min(max(MAX_BAND, 2 * reach), max(2 * reach, columns // 32))
+    return FrozenPairs(start, other, geometry, int(width))
+
+
+@njit(cache=True, parallel=True)
+def refreshed_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b, with_dyn):
+    """The field's per-particle values in its (frozen) cell order at the present
+    instant: velocity, density, pressure, sound speed, delta-SPH's dyn, from the fluid
+    particles' velocity and density; a ghost's from its source's, as the field makes them
+    (solver._gather_sorted: its velocity reflected across the walls it mirrors, its
+    pressure continued hydrostatically across them) at the frozen positions."""
+    n_all = order.shape[0]
+    svel = np.empty((n_all, 2))
+    srho = np.empty(n_all)
+    spres = np.empty(n_all)
+    ssound = np.empty(n_all)
+    sdyn = np.zeros(n_all)
+    for k in prange(n_all):
+        i = order[k]
+        if i < n:
+            s = i
+            svel[k, 0], svel[k, 1] = vel[i, 0], vel[i, 1]
+            r = rho[i]
+            p = pressure_of(r, rho0, b)
+        else:
+            s = src[i - n]
+            fl = flags[i - n]
+            svel[k, 0] = -vel[s, 0] if fl & (LEFT | RIGHT) else vel[s, 0]
+            svel[k, 1] = -vel[s, 1] if fl & (BOTTOM | TOP) else vel[s, 1]
+            gx, gy, sx, sy = all_pos[i, 0], all_pos[i, 1], all_pos[s, 0], all_pos[s, 1]
+            p = ghost_pressure(pressure_of(rho[s], rho0, b), rho[s], gx, gy, sx, sy, bx, by)
+            r = density_of(p, rho0, b)
+        srho[k] = r
+        spres[k] = p
+        ssound[k] = sound_of(r, rho0, c0)
+        if with_dyn:
+            sdyn[k] = less_hydrostatic(rho[s], all_pos[s, 0], all_pos[s, 1], bx, by, rho0, c0)
+    return svel, srho, spres, ssound, sdyn
+
+
+ACOUSTIC_SUMS = 5  # drho, acc x, y, XSPH x, y
+
+
+@njit(cache=True, parallel=True, fastmath=True)
+def _acoustic_rates(pairs_start, other, geometry, width, pos, vel, rho, pres, mass, sound,
+                    dyn, order, n_fluid, cell_start, nx, ny, h, eta2h2, alpha, beta, xsph_eps,
+                    delta_coef, acc, drho, xsph, groups):  # fmt: skip
+    n = pos.shape[0]
+    sums = np.empty((n, ACOUSTIC_SUMS))
+    p_rho2 = np.empty(n)
+    vol = np.empty(n)
+    for k in prange(n):
+        sums[k, :] = 0.0
+        p_rho2[k] = pres[k] / (rho[k] * rho[k])
+        vol[k] = mass[k] / rho[k]
+    diffusing = delta_coef > 0.0
+    for phase in range(2):
+        runs = band_groups(cell_start, nx, ny, width, phase, groups)
+        for g in prange(groups):
+            for qb in range(runs[g], runs[g + 1]):
+                bx0 = (phase + 2 * qb) * width
+                bx1 = min(bx0 + width, nx) - 1
+                for cy in range(ny):
+                    for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
+                        ui, wi, mi, rhoi, ci = vel[k, 0], vel[k, 1], mass[k], rho[k], sound[k]
+                        pk, di, vi = p_rho2[k], dyn[k], vol[k]
+                        dr = ax = ay = sx = sy = 0.0
+                        for q in range(pairs_start[k], pairs_start[k + 1]):
+                            j = other[q]
+                            dx, dy, r2 = geometry[q, GX], geometry[q, GY], geometry[q, GR2]
+                            fr, w = geometry[q, GF], geometry[q, GW]
+                            du, dw = ui - vel[j, 0], wi - vel[j, 1]
+                            vdotr = du * dx + dw * dy
+                            inv_rhobar = 2.0 / (rhoi + rho[j])
+                            cbar = 0.5 * (ci + sound[j])
+                            visc = artificial_viscosity(
+                                vdotr, r2, h, eta2h2, alpha, beta, cbar, inv_rhobar
+                            )
+                            coef_i = momentum(mass[j], pk, p_rho2[j], visc, fr)
+                            coef_j = momentum(mi, p_rho2[j], pk, visc, fr)
+                            drho_i = continuity(mass[j], vdotr, fr)
+                            drho_j = continuity(mi, vdotr, fr)
+                            if diffusing:
+                                drho_i += density_diffusion(delta_coef, di, dyn[j], fr, vol[j])
+                                drho_j += density_diffusion(delta_coef, dyn[j], di, fr, vi)
+                            si = xsph_weight(mass[j], inv_rhobar, w)
+                            sj = xsph_weight(mi, inv_rhobar, w)
+                            dr += drho_i
+                            ax += coef_i * dx
+                            ay += coef_i * dy
+                            sx -= si * du
+                            sy -= si * dw
+                            sums[j, 0] += drho_j
+                            sums[j, 1] -= coef_j * dx
+                            sums[j, 2] -= coef_j * dy
+                            sums[j, 3] += sj * du
+                            sums[j, 4] += sj * dw
+                        sums[k, 0] += dr
+                        sums[k, 1] += ax
+                        sums[k, 2] += ay
+                        sums[k, 3] += sx
+                        sums[k, 4] += sy
+    for k in prange(n):
+        i = order[k]
+        if i < n_fluid:
+            drho[i] = sums[k, 0]
+            acc[i, 0] = sums[k, 1]
+            acc[i, 1] = sums[k, 2]
+            xsph[i, 0] = xsph_eps * sums[k, 3]
+            xsph[i, 1] = xsph_eps * sums[k, 4]
+
+
+def acoustic_rates(f, pairs: FrozenPairs, grid, prm, threads):
+    """(acc, drho, XSPH) of the fluid particles, at their original indices, over the
+    frozen pairs with the field f's present values (its cell order and cell starts those
+    of the pairs' advection step); body forces excluded."""
+    n = f.n_fluid
+    acc, drho, xsph = np.empty((n, 2)), np.empty(n), np.empty((n, 2))
+    _acoustic_rates(
+        pairs.start, pairs.other, pairs.geometry, pairs.width, f.pos, f.vel, f.rho, f.pres,
+        f.mass, f.sound, f.dyn, f.order, f.n_fluid, f.cell_start, grid[3], grid[4], prm.h,
+        prm.eta2h2, prm.alpha, prm.beta, prm.xsph, prm.delta_coef, acc, drho, xsph, threads,
+    )  # fmt: skip
+    return acc, drho, xsph
