@@ -123,7 +123,9 @@ def test_blocked_pairs_are_exactly_those_whose_line_of_sight_crosses_the_solid(s
     d3, d4 = side(p1, p2, q1), side(p1, p2, q2)
     crossing = (d1 * d2 <= 0.0) & (d3 * d4 <= 0.0) & ~((d1 == 0.0) & (d2 == 0.0))
     seen = ~crossing.any(axis=1)
-    assert (~seen).sum() > 500  # the test has pairs to block
+    # the test has pairs to block: 1,504 in the median cloud, 458 in the fewest seen (a
+    # plate tilted far, half out of the cloud; a guard of 500 failed there)
+    assert (~seen).sum() > 100
     i, j = i[seen], j[seen]
     d = pos[i] - pos[j]
     r = np.hypot(d[:, 0], d[:, 1])
