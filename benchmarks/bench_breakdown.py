@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_coupled import developed_once, restore_solids, run_steps  # noqa: E402
 
 GROUPS = {
-    "neighbour search": ("mirror_ghosts", "sort_into_cells", "_gather_sorted",
+    "neighbour search": ("mirror_ghosts", "sort_into_cells", "_gather_values",
                          "particle_blockers", "bin_blockers", "mirror_images", "no_blockers"),
     "pair sums": ("pair_rates",),
     "contact and solid": ("contact", "coupled", "invaders", "tunnelled", "passes",

@@ -304,6 +304,14 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
             sums[k, s] += v
 
 
+@njit(cache=True, inline="always")
+def band_width(x_lo, x_hi, cell_size, reach, n):
+    """The columns of cells in a band of the pair loop (pair_rates_of) for n particles
+    spanning x_lo to x_hi: at least 2 reach, and up to MAX_BAND where they span many."""
+    columns = int((x_hi - x_lo) / cell_size) + 1 if n > 0 else 0
+    return min(max(MAX_BAND, 2 * reach), max(2 * reach, columns // 32))
+
+
 @njit(cache=True)
 def band_groups(cell_start, nx, ny, width, phase, groups):
     """The bands phase, phase + 2, ... of `width` columns of cells (of an nx by ny grid,
@@ -389,8 +397,7 @@ def pair_rates_of(kernel, shifting, diffusing):
         # memory's prefetch: with 4 columns, 10^6 particles of the dam break cost 358 ns
         # a particle-step, with 16, 312. The width depends on the particles alone, not on
         # the thread count, and so do the rates
-        columns = int((x_hi - x_lo) / cell_size) + 1 if n > 0 else 0
-        width = min(max(MAX_BAND, 2 * reach), max(2 * reach, columns // 32))
+        width = band_width(x_lo, x_hi, cell_size, reach, n)
         # the bands of a phase in `groups` runs of neighbouring bands, one a thread, each
         # with about as many particles: as many bands a thread left one of two threads
         # idle in the dam break, whose water fills an eighth of the tank's width

@@ -21,10 +21,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from sphfem.fluid.eos import density_of, less_hydrostatic, pressure_of, sound_of
-from sphfem.fluid.equations import MAX_BAND, band_groups, blocked_pair
+from sphfem.fluid.equations import band_groups, band_width, blocked_pair
 from sphfem.fluid.kernel import dwdr_of, w_of
-from sphfem.fluid.neighbours import stencil
+from sphfem.fluid.neighbours import cell_of, stencil
 from sphfem.fluid.pair_terms import (
     artificial_viscosity,
     continuity,
@@ -32,7 +31,6 @@ from sphfem.fluid.pair_terms import (
     momentum,
     xsph_weight,
 )
-from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, ghost_pressure
 
 # a frozen pair's geometry, one row a pair: r_ij (x, y), |r_ij|^2, f = (dW/dr)/|r_ij|, W_ij
 GX, GY, GR2, GF, GW = range(5)
@@ -68,7 +66,7 @@ def _frozen_pairs(pos, order, n_fluid, cell_start, grid, h, kernel, blocking):
     count = np.zeros(n + 1, dtype=np.int64)
     for k in prange(n):  # count, then fill: each particle writes its own rows
         jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
-        cy = min(max(int((pos[k, 1] - y0) / cell_size), 0), ny - 1)
+        cy = cell_of(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny)[1]
         c = 0
         for jy in range(cy, jy1 + 1):
             m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
@@ -80,7 +78,7 @@ def _frozen_pairs(pos, order, n_fluid, cell_start, grid, h, kernel, blocking):
     geometry = np.empty((start[n], 5))
     for k in prange(n):
         jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
-        cy = min(max(int((pos[k, 1] - y0) / cell_size), 0), ny - 1)
+        cy = cell_of(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny)[1]
         q = start[k]
         for jy in range(cy, jy1 + 1):
             m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
@@ -106,50 +104,10 @@ def frozen_pairs(f, grid, prm, blocking) -> FrozenPairs:
     start, other, geometry = _frozen_pairs(
         f.pos, f.order, f.n_fluid, f.cell_start, grid, prm.h, prm.kernel, blocking
     )
-    reach, cell_size = grid[5], grid[2]
-    if len(f.pos):
-        columns = int((f.pos[:, 0].max() - f.pos[:, 0].min()) / cell_size) + 1
-    else:
-        columns = 0
-    # the pair loop's bands (equations.pair_rates_of)
-    width = min(max(MAX_BAND, 2 * reach), max(2 * reach, columns // 32))
+    x = f.pos[:, 0]
+    # the pair loop's bands (equations.pair_rates_of), which keep its threads apart
+    width = band_width(x.min(initial=np.inf), x.max(initial=-np.inf), grid[2], grid[5], len(x))
     return FrozenPairs(start, other, geometry, int(width))
-
-
-@njit(cache=True, parallel=True)
-def refreshed_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b, with_dyn):
-    """The field's per-particle values in its (frozen) cell order at the present
-    instant: velocity, density, pressure, sound speed, delta-SPH's dyn, from the fluid
-    particles' velocity and density; a ghost's from its source's, as the field makes them
-    (solver._gather_sorted: its velocity reflected across the walls it mirrors, its
-    pressure continued hydrostatically across them) at the frozen positions."""
-    n_all = order.shape[0]
-    svel = np.empty((n_all, 2))
-    srho = np.empty(n_all)
-    spres = np.empty(n_all)
-    ssound = np.empty(n_all)
-    sdyn = np.zeros(n_all)
-    for k in prange(n_all):
-        i = order[k]
-        if i < n:
-            s = i
-            svel[k, 0], svel[k, 1] = vel[i, 0], vel[i, 1]
-            r = rho[i]
-            p = pressure_of(r, rho0, b)
-        else:
-            s = src[i - n]
-            fl = flags[i - n]
-            svel[k, 0] = -vel[s, 0] if fl & (LEFT | RIGHT) else vel[s, 0]
-            svel[k, 1] = -vel[s, 1] if fl & (BOTTOM | TOP) else vel[s, 1]
-            gx, gy, sx, sy = all_pos[i, 0], all_pos[i, 1], all_pos[s, 0], all_pos[s, 1]
-            p = ghost_pressure(pressure_of(rho[s], rho0, b), rho[s], gx, gy, sx, sy, bx, by)
-            r = density_of(p, rho0, b)
-        srho[k] = r
-        spres[k] = p
-        ssound[k] = sound_of(r, rho0, c0)
-        if with_dyn:
-            sdyn[k] = less_hydrostatic(rho[s], all_pos[s, 0], all_pos[s, 1], bx, by, rho0, c0)
-    return svel, srho, spres, ssound, sdyn
 
 
 ACOUSTIC_SUMS = 5  # drho, acc x, y, XSPH x, y

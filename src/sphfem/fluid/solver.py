@@ -21,11 +21,10 @@ from sphfem.fluid.equations import (
     allocate_rates,
     pair_rates,
 )
-from sphfem.fluid.frozen import refreshed_values
 from sphfem.fluid.kernel import CUBIC_SPLINE, SUPPORT, w_of
 from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
 from sphfem.fluid.probes import pressure_at, scan_start, surface_at
-from sphfem.fluid.walls import ghost_pressure, mirror_ghosts
+from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, ghost_pressure, mirror_ghosts
 
 
 @dataclass(frozen=True)
@@ -80,50 +79,47 @@ class ParticleField(NamedTuple):
 
 
 @njit(cache=True, parallel=True)
-def _gather_sorted(all_pos, vel, rho, mass, gvel, src, order, bx, by, rho0, c0, b, with_dyn):
-    """Fluid and ghost particle data in cell order, with pressure and sound speed.
+def _gather_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b, with_dyn):
+    """The fluid and ghost particles' velocity, density, pressure, sound speed and
+    delta-SPH's dyn in cell order, from the n fluid particles' velocity and density (a
+    ghost's from its source src, at the positions all_pos, fluid then ghosts).
 
-    A ghost's pressure is its source's pressure continued with the hydrostatic
-    gradient grad P = rho b across the wall, P_g = P_s + rho_s b.(r_g - r_s):
-    the free-slip wall's dynamic condition dP/dn = rho b.n, rather than a plain
-    copy of P_s (which makes dP/dn = 0 at the wall and leaves a row-to-row
-    pressure zigzag in a resting tank). Its density follows from the Tait
-    equation. For delta-SPH, dyn = rho - rho0 (b.r)/c0^2 is the density less
-    its hydrostatic part; a ghost carries its source's.
+    A ghost's velocity is its source's reflected across the walls it mirrors (flags:
+    walls.LEFT ... TOP), the free-slip wall. Its pressure is its source's continued with
+    the hydrostatic gradient grad P = rho b across the wall, P_g = P_s + rho_s b.(r_g -
+    r_s): the wall's dynamic condition dP/dn = rho b.n, rather than a plain copy of P_s
+    (which makes dP/dn = 0 at the wall and leaves a row-to-row pressure zigzag in a
+    resting tank). Its density follows from the Tait equation. For delta-SPH, dyn = rho -
+    rho0 (b.r)/c0^2 is the density less its hydrostatic part; a ghost carries its
+    source's.
     """
-    n_all = all_pos.shape[0]
-    n = rho.shape[0]
-    spos = np.empty((n_all, 2))
+    n_all = order.shape[0]
     svel = np.empty((n_all, 2))
     srho = np.empty(n_all)
     spres = np.empty(n_all)
     ssound = np.empty(n_all)
-    smass = np.empty(n_all)
     sdyn = np.zeros(n_all)
     for k in prange(n_all):
         i = order[k]
-        spos[k, 0] = all_pos[i, 0]
-        spos[k, 1] = all_pos[i, 1]
         if i < n:
             s = i
-            svel[k, 0] = vel[i, 0]
-            svel[k, 1] = vel[i, 1]
+            svel[k, 0], svel[k, 1] = vel[i, 0], vel[i, 1]
             r = rho[i]
             p = pressure_of(r, rho0, b)
         else:
             s = src[i - n]
-            svel[k, 0] = gvel[i - n, 0]
-            svel[k, 1] = gvel[i - n, 1]
+            fl = flags[i - n]
+            svel[k, 0] = -vel[s, 0] if fl & (LEFT | RIGHT) else vel[s, 0]
+            svel[k, 1] = -vel[s, 1] if fl & (BOTTOM | TOP) else vel[s, 1]
             gx, gy, sx, sy = all_pos[i, 0], all_pos[i, 1], all_pos[s, 0], all_pos[s, 1]
             p = ghost_pressure(pressure_of(rho[s], rho0, b), rho[s], gx, gy, sx, sy, bx, by)
             r = density_of(p, rho0, b)
         srho[k] = r
         spres[k] = p
         ssound[k] = sound_of(r, rho0, c0)
-        smass[k] = mass[s]
         if with_dyn:
             sdyn[k] = less_hydrostatic(rho[s], all_pos[s, 0], all_pos[s, 1], bx, by, rho0, c0)
-    return spos, svel, srho, spres, ssound, smass, sdyn
+    return svel, srho, spres, ssound, sdyn
 
 
 @njit(cache=True)
@@ -190,28 +186,15 @@ class FluidScheme:
         )
         all_pos = np.concatenate([pos, gpos])
         order, cell_start = sort_into_cells(all_pos, *g.cells)
-        spos, svel, srho, spres, ssound, smass, sdyn = _gather_sorted(
-            all_pos,
-            vel,
-            rho,
-            mass,
-            gvel,
-            src,
-            order,
-            float(body[0]),
-            float(body[1]),
-            p.rho0,
-            p.c0,
-            tait_b(p.rho0, p.c0),
-            p.delta_sph > 0.0,
-        )
+        ghosts = Ghosts(all_pos, src, flags)
+        svel, srho, spres, ssound, sdyn = self._values(order, len(pos), ghosts, vel, rho, body)
         fld = ParticleField(
-            pos=spos,
+            pos=all_pos[order],
             vel=svel,
             rho=srho,
             pres=spres,
             sound=ssound,
-            mass=smass,
+            mass=np.concatenate([mass, mass[src]])[order],
             dyn=sdyn,
             order=order,
             cell_start=cell_start,
@@ -224,32 +207,38 @@ class FluidScheme:
                 else np.full(len(all_pos), 2.0)
             ),
         )
-        return fld, Ghosts(all_pos, src, flags)
+        return fld, ghosts
 
     def refreshed(self, f: ParticleField, ghosts: "Ghosts", vel, rho, body=(0.0, 0.0)):
         """The field f, its positions, cell order and masses kept (frozen), with the
         values of the fluid particles' velocity and density `vel`, `rho` (in the
         original order f was made from) and its ghosts' from theirs (dual time
         stepping's acoustic steps)."""
-        p = self.p
-        svel, srho, spres, ssound, sdyn = refreshed_values(
-            ghosts.all_pos, f.order, f.n_fluid, ghosts.src, ghosts.flags, vel, rho,
-            float(body[0]), float(body[1]), p.rho0, p.c0, tait_b(p.rho0, p.c0),
-            p.delta_sph > 0.0,
-        )  # fmt: skip
+        svel, srho, spres, ssound, sdyn = self._values(f.order, f.n_fluid, ghosts, vel, rho, body)
         return f._replace(vel=svel, rho=srho, pres=spres, sound=ssound, dyn=sdyn)
+
+    def _values(self, order, n, ghosts, vel, rho, body):
+        """The particles' values in cell order (_gather_values)."""
+        p = self.p
+        return _gather_values(
+            ghosts.all_pos, order, n, ghosts.src, ghosts.flags, vel, rho, float(body[0]),
+            float(body[1]), p.rho0, p.c0, tait_b(p.rho0, p.c0), p.delta_sph > 0.0,
+        )  # fmt: skip
 
     def cell_order(self, pos):
         """A permutation that sorts fluid particles by cell (row by row)."""
         g = self.grid
         return sort_into_cells(pos, *g.cells)[0]
 
-    def rates(self, f: ParticleField, blockers=None) -> Rates:
+    def rates(self, f: ParticleField, blockers=None, blocking=None) -> Rates:
         """The rates of the fluid particles (equations.Rates), body forces excluded; the
         shift is the step's displacement by particle shifting (0 without). `blockers`:
-        (n, 4) segments (ax, ay, bx, by) no pair may see across."""
+        (n, 4) segments (ax, ay, bx, by) no pair may see across; `blocking`: their lists
+        per particle (`blocking`), if the caller has them."""
         out = allocate_rates(f.n_fluid)
-        pair_rates(f, self.grid.search, self.pair_parameters, self.blocking(f, blockers), out)
+        if blocking is None:
+            blocking = self.blocking(f, blockers)
+        pair_rates(f, self.grid.search, self.pair_parameters, blocking, out)
         return out
 
     def blocking(self, f: ParticleField, blockers=None) -> Blocking:

@@ -148,13 +148,12 @@ class FluidStepper:
             fld, ghosts = self.scheme.field_and_ghosts(
                 state.pos, vel_n, rho_n, state.mass, body, state.divr
             )
-            acc, drho, xsph, shift, divr = self.scheme.rates(fld, blockers)
+            blocking = self.scheme.blocking(fld, blockers)
+            acc, drho, xsph, shift, divr = self.scheme.rates(fld, blocking=blocking)
             drift = Drift(xsph, shift, divr)
             if self.dual:
                 sch = self.scheme
-                pairs = frozen_pairs(
-                    fld, sch.grid.search, sch.pair_parameters, sch.blocking(fld, blockers)
-                )
+                pairs = frozen_pairs(fld, sch.grid.search, sch.pair_parameters, blocking)
                 self.advection = Advection(
                     fld, ghosts, pairs, state.pos.copy(), state.ids, divr, state.t, shift
                 )
