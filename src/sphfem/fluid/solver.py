@@ -79,6 +79,21 @@ class ParticleField(NamedTuple):
 
 
 @njit(cache=True, parallel=True)
+def _gather_positions(all_pos, mass, src, order, n):
+    """The particles' positions and masses in cell order (a ghost's mass its source's):
+    what a field keeps while dual time stepping's acoustic steps refresh its values."""
+    n_all = order.shape[0]
+    spos = np.empty((n_all, 2))
+    smass = np.empty(n_all)
+    for k in prange(n_all):
+        i = order[k]
+        spos[k, 0] = all_pos[i, 0]
+        spos[k, 1] = all_pos[i, 1]
+        smass[k] = mass[i] if i < n else mass[src[i - n]]
+    return spos, smass
+
+
+@njit(cache=True, parallel=True)
 def _gather_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b, with_dyn):
     """The fluid and ghost particles' velocity, density, pressure, sound speed and
     delta-SPH's dyn in cell order, from the n fluid particles' velocity and density (a
@@ -187,14 +202,15 @@ class FluidScheme:
         all_pos = np.concatenate([pos, gpos])
         order, cell_start = sort_into_cells(all_pos, *g.cells)
         ghosts = Ghosts(all_pos, src, flags)
+        spos, smass = _gather_positions(all_pos, mass, src, order, len(pos))
         svel, srho, spres, ssound, sdyn = self._values(order, len(pos), ghosts, vel, rho, body)
         fld = ParticleField(
-            pos=all_pos[order],
+            pos=spos,
             vel=svel,
             rho=srho,
             pres=spres,
             sound=ssound,
-            mass=np.concatenate([mass, mass[src]])[order],
+            mass=smass,
             dyn=sdyn,
             order=order,
             cell_start=cell_start,
