@@ -10,6 +10,7 @@ import tomli_w
 from typer.testing import CliRunner
 
 from sphfem import Simulation, SimulationUnstable, load_case
+from sphfem.case import case_from_dict
 from sphfem.cli import app
 from tests.conftest import killed_when, resumed_after_crash, tank_case
 
@@ -51,6 +52,29 @@ def test_cli_run_writes_series_snapshots_and_resolved_case(case_file, tmp_path):
     resolved = load_case(out / "case.toml")
     assert resolved.sound_speed == pytest.approx(load_case(case_file).sound_speed)
     assert json.loads((out / "status.json").read_text())["state"] == "finished"
+
+
+@pytest.mark.parametrize("stepping", ["single", "dual"])
+def test_a_finished_run_says_where_its_time_went(tmp_path, stepping):
+    """status.json's parts of the loop's wall time add up to the run's wall time (the
+    first step, which compiles, apart); with dual time stepping, its advection steps are
+    counted: one at least at each series row, which measures the field, and fewer than
+    the steps."""
+    case = case_from_dict(CASE | {"scheme": {"time_stepping": stepping}})
+    res = Simulation(case).run(out=tmp_path / "out")
+    status = json.loads((tmp_path / "out" / "status.json").read_text())
+    parts = status["wall_s_by_part"]
+    fluid = ["fluid rates"] if stepping == "single" else [
+        "fluid rates, advection steps", "fluid rates, acoustic steps"
+    ]  # fmt: skip
+    assert {"first step", *fluid, "contact and solids", "outputs", "integration"} <= set(parts)
+    assert sum(parts.values()) == pytest.approx(res.wall_time, rel=1e-3)
+    assert res.info["wall_s_by_part"] == parts
+    rows = len(res.series["t"])
+    if stepping == "dual":
+        assert rows <= status["advection_steps"] < res.steps
+    else:
+        assert "advection_steps" not in status
 
 
 def test_cli_refuses_to_overwrite_a_finished_run(case_file, tmp_path):

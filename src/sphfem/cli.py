@@ -150,7 +150,19 @@ def run(
         f"done: {result.steps} steps in {result.wall_time:.1f} s ({throughput}); results in {out}",
         highlight=False,
     )
+    console.print(f"  where the time went: {describe_laps(result.info)}", highlight=False)
     console.print(where_to_look(out, case), highlight=False)
+
+
+def describe_laps(info: dict) -> str:
+    """'fluid rates 61 % (640.2 s), ...' from Simulation.run_info, with the share of
+    advection steps under dual time stepping."""
+    parts = info.get("wall_s_by_part", {})
+    total = sum(parts.values()) or 1.0
+    text = ", ".join(f"{k} {100 * s / total:.0f} % ({s:.1f} s)" for k, s in parts.items())
+    if "advection_steps" in info:
+        text += f"; {info['advection_steps']} advection steps"
+    return text
 
 
 def where_to_look(out: Path, case) -> str:

@@ -41,6 +41,7 @@ from sphfem.fluid.leapfrog import max_norm
 from sphfem.fluid.stepper import Drift, FluidState
 from sphfem.fluid.walls import first_outside, reflect_into_tank
 from sphfem.geometry import first_bad_node
+from sphfem.laps import Laps
 from sphfem.threads import one_blas_thread
 
 __all__ = ["Drift", "FluidState", "Result", "Simulation", "SimulationUnstable", "run"]
@@ -126,6 +127,7 @@ class Simulation:
         self.surface_x = np.array(list(self.surface_probes.values()), dtype=float)
         self.energy0 = None  # the energy ledger's start (`start_ledger`)
         self.columns = self.declared_columns()
+        self.laps = Laps()  # where the loop's wall time goes (`Result.info`)
 
     @property
     def scheme(self):
@@ -139,11 +141,19 @@ class Simulation:
         dual time stepping, an advection step)."""
         if self.scheme is None:
             return self.fluid.rates(state, kin)
+        advected = getattr(self.fluid, "advection_steps", 0)
         rates = self.fluid.rates(state, kin, self.blocking_segments(), fresh=fresh)
+        if not getattr(self.fluid, "dual", False):
+            self.laps.lap("fluid rates")
+        elif self.fluid.advection_steps > advected:
+            self.laps.lap("fluid rates, advection steps")
+        else:
+            self.laps.lap("fluid rates, acoustic steps")
         body_force = self.motion.uniform_body_force(kin, self.case.gravity)
         self.coupling.add_rates(
             self.scheme, state, rates.vel_n, rates.rho_n, body_force, rates.acc, rates.drho
         )
+        self.laps.lap("coupling's rates")
         return rates
 
     def blocking_segments(self):
@@ -168,7 +178,9 @@ class Simulation:
         copy cost 30 us a step)."""
         old_pos, kick = state.pos, 0.5 * (state.dt_prev + dt)
         state = self.integrate(state, acc, drho, drift, dt, self.frame_power(state, kin, vel_n))
+        self.laps.lap("integration")
         self.couple(state, kin, dt, old_pos, kick)
+        self.laps.lap("contact and solids")
         if self.scheme is None:
             return state
         tank = self.case.tank
@@ -185,6 +197,7 @@ class Simulation:
         self.check(state)
         if state.step % REORDER_EVERY == 0:
             state = state.reordered(self.scheme.cell_order(state.pos))
+        self.laps.lap("checks and cell order")
         return state
 
     def couple(self, state, kin, dt, old_pos, kick):
@@ -469,20 +482,27 @@ class Simulation:
             self.start_ledger(state)
         wall0 = time.perf_counter()
         steps0 = state.step
+        self.laps.start()
         try:
             with one_blas_thread():  # the step's small linear algebra (sphfem.threads)
                 while True:
                     kin = self.motion.kinematics(state.t)
                     finished = state.t >= case.end_time - 1e-12
                     fresh = outputs.measures_at(state.t, finished)
+                    self.laps.lap("other")
                     fld, vel_n, rho_n, acc, drho, drift = self.fluid_rates(state, kin, fresh)
                     dt_max = self.time_step(vel_n, acc)
+                    self.laps.lap("integration")
                     outputs.at_step(state, kin, fld, vel_n, rho_n, final=finished)
+                    self.laps.lap("outputs")
                     if finished:
                         break
                     dt = land_on(outputs.next_event(case.end_time), state.t, dt_max)
                     state = self.advance(state, kin, vel_n, acc, drho, drift, dt)
                     outputs.after_step(state)
+                    self.laps.lap("outputs")
+                    if state.step == steps0 + 1:  # its own part: it compiles the loops
+                        self.laps.seconds = {"first step": sum(self.laps.seconds.values())}
                     if progress is not None:
                         progress(state)
         except BaseException as exc:
@@ -490,16 +510,26 @@ class Simulation:
             outputs.close(stop=exc, state=state)
             self.state = state
             raise
-        outputs.close()
+        wall = time.perf_counter() - wall0  # the loop's, which its parts add up to
+        outputs.close(info=self.run_info())
         self.state = state
         return Result(
             series=outputs.series.arrays(),
             state=state,
             out=outputs.folder,
-            wall_time=time.perf_counter() - wall0,
+            wall_time=wall,
             steps=state.step - steps0,
             particles=len(state.mass),
+            info=self.run_info(),
         )
+
+    def run_info(self) -> dict:
+        """What the run's status.json and `sphfem run` report of its cost: the wall
+        seconds of the loop's parts and, with dual time stepping, its advection steps."""
+        info = {"wall_s_by_part": self.laps.shares()}
+        if getattr(self.fluid, "dual", False):
+            info["advection_steps"] = self.fluid.advection_steps
+        return info
 
 
 def run(case: Case, out=None, force=False, resume=False, progress=None) -> Result:

@@ -234,10 +234,11 @@ class Outputs:
         write_checkpoint(self.folder / "checkpoint.h5", arrays, scalars)
         write_status(self.folder, state="running", t=state.t, step=state.step)
 
-    def close(self, stop: BaseException | None = None, state=None):
+    def close(self, stop: BaseException | None = None, state=None, info=None):
         """Close the series (and write its CSV copy) and say in status.json how the run
-        ended: finished, or stopped by `stop` in `state` (see `stop_status`). On a full
-        disk what cannot be written is left; the files written before stay whole."""
+        ended: finished (with `info`, Simulation.run_info: where the time went), or
+        stopped by `stop` in `state` (see `stop_status`). On a full disk what cannot be
+        written is left; the files written before stay whole."""
         try:
             if self.series is not None:
                 self.series.close()
@@ -248,7 +249,7 @@ class Outputs:
             return
         if stop is None:
             last = self.series.rows["t"][-1] if self.series and self.series.rows["t"] else 0.0
-            write_status(self.folder, state="finished", t=last)
+            write_status(self.folder, state="finished", t=last, **(info or {}))
             return
         try:
             write_status(self.folder, state="failed", **stop_status(stop, state))
