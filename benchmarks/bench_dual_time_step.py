@@ -7,7 +7,8 @@ shifting) for `--settle` simulated seconds (or takes the state bench_coupled.py 
 one's median cost a step, wall seconds per simulated second, particle-steps per second
 and, for dual, the share of its steps that were advection steps (full rate evaluations).
 It also times, with 1 thread, the acoustic rates over the frozen pairs
-(`sphfem.fluid.frozen`) against the pair loop on the same field, and building the pairs.
+(`sphfem.fluid.frozen`) against the pair loop on the same field, and the pair loop that
+records its pairs (an advection step's).
 What dual time stepping changes in the results is in docs/performance.md.
 
 The last line reads `dual_over_single=<the single step's median cost over dual's>`.
@@ -27,13 +28,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_coupled import developed_once, restore_solids, run_steps, time_once  # noqa: E402
 
-from sphfem.fluid.frozen import acoustic_rates, frozen_pairs  # noqa: E402
+from sphfem.fluid.frozen import PairBuffers, acoustic_rates, frozen_pairs  # noqa: E402
 from sphfem.threads import one_blas_thread  # noqa: E402
 
 
 def loop_costs(sim, state, repeats, calls=10):
     """ms a call with 1 thread, best of `repeats` rounds in turns: the pair loop (the
-    case's, with shifting), the acoustic rates over the frozen pairs, building them."""
+    case's, with shifting), the same recording its pairs, the acoustic rates over them."""
     sch = sim.scheme
     kin = sim.motion.kinematics(state.t)
     vel_n, rho_n = state.predicted()
@@ -42,11 +43,12 @@ def loop_costs(sim, state, repeats, calls=10):
     segments = sim.blocking_segments()
     blocking = sch.blocking(fld, segments)
     grid, prm = sch.grid.search, sch.pair_parameters
-    pairs = frozen_pairs(fld, grid, prm, blocking)
+    buffers = PairBuffers()
+    _, pairs = frozen_pairs(sch, fld, blocking)
     parts = {
         "pair loop": lambda: sch.rates(fld, segments),
+        "pair loop recording its pairs": lambda: frozen_pairs(sch, fld, blocking, buffers),
         "acoustic rates": lambda: acoustic_rates(fld, pairs, grid, prm, 1),
-        "building the pairs": lambda: frozen_pairs(fld, grid, prm, blocking),
     }
     for f in parts.values():
         f()  # compiled before timing
@@ -57,7 +59,7 @@ def loop_costs(sim, state, repeats, calls=10):
             for _ in range(calls):
                 f()
             best[name] = min(best[name], 1e3 * (time.perf_counter() - t0) / calls)
-    return best, len(pairs.other) / len(fld.pos)
+    return best, pairs.count / len(fld.pos)
 
 
 def main():

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from sphfem import Simulation
-from sphfem.fluid.equations import BATCH
+from sphfem.fluid.equations import BATCH, GF, GR2, GW, GX, GY
 from sphfem.fluid.frozen import acoustic_rates, frozen_pairs
-from sphfem.fluid.kernel import KERNELS
+from sphfem.fluid.kernel import KERNELS, SUPPORT, kernel_gradients, kernel_values
 from tests.conftest import WATER_H, resumed_after_crash, tank_case
 from tests.test_fluid_physics import test_dam_break_front_against_martin_moyce as dam_break
 from tests.test_pair_rates import brute_force_rates, disordered_field, run_with_two_threads
@@ -22,7 +22,7 @@ BAFFLE = np.array([[0.15, 0.0, 0.15, 0.06]])  # a segment no pair may see across
 
 def acoustic_of(sim, fld, ghosts, vel, rho, blockers=None, body=(0.0, -G)):
     sch = sim.scheme
-    pairs = frozen_pairs(fld, sch.grid.search, sch.pair_parameters, sch.blocking(fld, blockers))
+    _, pairs = frozen_pairs(sch, fld, sch.blocking(fld, blockers))
     now = sch.refreshed(fld, ghosts, vel, rho, body)
     return now, acoustic_rates(now, pairs, sch.grid.search, sch.pair_parameters, 1)
 
@@ -50,6 +50,45 @@ def test_acoustic_rates_are_the_pair_terms_over_the_frozen_pairs(kernel, blocker
         ref_acc, ref_drho, ref_xsph, _, _ = brute_force_rates(now, prm, blocked)
         for got, want in ((acc, ref_acc), (drho, ref_drho), (xsph, ref_xsph)):
             assert np.abs(got - want).max() <= 1e-11 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("blockers", [None, BAFFLE])
+def test_the_pair_loop_records_every_pair_it_sums_and_no_other(blockers):
+    """An advection step's pair loop, recording its pairs (the paper's scheme: shifting, no
+    delta-SPH), gives the same rates bit for bit as without; its pairs are each pair of
+    the field within 2h once, none of two ghosts, none across a solid (brute force), with
+    the pair's r_ij, |r_ij|^2, (dW/dr)/|r_ij| and W_ij; a clump denser than one batch of
+    pairs takes part."""
+    sim = Simulation(tank_case(scheme={"shifting": "delta_plus"}))
+    sch = sim.scheme
+    pos, vel, rho, mass = disordered_field(sim, np.random.default_rng(3), clump=2 * BATCH)
+    fld = sch.field(pos, vel, rho, mass, body=(0.0, -G))
+    blocking = sch.blocking(fld, blockers)
+    rates, pairs = frozen_pairs(sch, fld, blocking)
+    for got, want in zip(rates, sch.rates(fld, blocking=blocking), strict=True):
+        assert np.array_equal(got, want)
+    i = np.repeat(np.arange(len(fld.pos)), pairs.end - pairs.start)
+    q = np.concatenate([np.arange(a, b) for a, b in zip(pairs.start, pairs.end, strict=True)])
+    j = pairs.other[q]
+    recorded = {(min(a, b), max(a, b)) for a, b in zip(i, j, strict=True)}
+    assert len(recorded) == len(i) == pairs.count  # each pair once
+    d = fld.pos[:, None, :] - fld.pos[None, :, :]
+    r2 = np.einsum("ijk,ijk->ij", d, d)
+    ghost = fld.order >= fld.n_fluid
+    near = (r2 < (SUPPORT * sch.p.h) ** 2) & (r2 > 0) & ~(ghost[:, None] & ghost[None, :])
+    if blockers is not None:
+        sg = sch._with_mirror_images(blockers)
+        near &= ~np.array([blocked_mask(fld.pos, sg)(k) for k in range(len(fld.pos))])
+    a, b = np.nonzero(np.triu(near))
+    assert recorded == set(zip(a.tolist(), b.tolist(), strict=True))
+    assert np.any(ghost[i] | ghost[j]) and len(i) > 10 * len(fld.pos)
+    dij = fld.pos[i] - fld.pos[j]
+    r = np.hypot(dij[:, 0], dij[:, 1])
+    grad = np.stack(kernel_gradients(dij[:, 0].copy(), dij[:, 1].copy(), sch.p.h, sch.p.kernel))
+    want = (dij[:, 0], dij[:, 1], r * r, np.einsum("ji,ij->i", grad, dij) / (r * r),
+            kernel_values(r, sch.p.h, sch.p.kernel))  # fmt: skip
+    for col, w in zip((GX, GY, GR2, GF, GW), want, strict=True):
+        assert np.abs(pairs.geometry[q, col] - w).max() <= 1e-12 * np.abs(w).max()
 
 
 def blocked_mask(pos, seg):
@@ -101,8 +140,10 @@ g, prm = sim.scheme.grid.search, sim.scheme.pair_parameters
 out = []
 for threads in (1, 2):
     numba.set_num_threads(threads)
-    pairs = frozen_pairs(fld, g, prm, sim.scheme.blocking(fld))
-    out.append((*pairs[:3], *acoustic_rates(fld, pairs, g, prm, threads)))
+    _, pairs = frozen_pairs(sim.scheme, fld, sim.scheme.blocking(fld))
+    kept = np.concatenate([np.arange(a, b) for a, b in zip(pairs.start, pairs.end)])
+    out.append((pairs.end - pairs.start, pairs.other[kept], pairs.geometry[kept],
+                *acoustic_rates(fld, pairs, g, prm, threads)))
 print(numba.get_num_threads(), all(np.array_equal(a, b) for a, b in zip(*out)))
 """
 

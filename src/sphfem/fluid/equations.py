@@ -149,9 +149,13 @@ def blocked_pair(xi, yi, xj, yj, blocking, k, m):
 # The pairs a particle gathers at once (about 12 in its half stencil within 2h at
 # h = 1.33 dx); a particle with more sums them in batches.
 BATCH = 96
-# A thread's scratch, a row each of what the pair terms read of one batch of pairs
-DX, DY, R2, DU, DW, MASS, RHO, P_RHO2, SOUND, DYN, VOL, DIVR = range(12)
-SCRATCH_ROWS = 12
+# A thread's scratch, a row each of what the pair terms read of one batch of pairs, and
+# the kernel's f = (dW/dr)/|r_ij| and W_ij that a recording loop keeps (below)
+DX, DY, R2, DU, DW, MASS, RHO, P_RHO2, SOUND, DYN, VOL, DIVR, FR, WIJ = range(14)
+SCRATCH_ROWS = 14
+# A recorded pair's geometry, one row a pair: r_ij (x, y), |r_ij|^2, f, W_ij
+GX, GY, GR2, GF, GW = range(5)
+GEOMETRY = 5
 # A particle's record, one row of RECORD a particle, as its neighbours read it
 R_U, R_W, R_MASS, R_RHO, R_P_RHO2, R_SOUND, R_VOL, R_DIVR = range(8)
 RECORD = 8
@@ -167,8 +171,8 @@ S_DRHO, S_AX, S_AY, S_SX, S_SY, S_GX, S_GY, S_HX, S_HY, S_DIVR, S_CUT, S_TX, S_T
 
 
 @njit(cache=True, inline="always")
-def pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci, di, vi, cut_i,
-              back):  # fmt: skip
+def pair_both(kernel, h, prm, shifting, diffusing, recording, nb, q, mi, rhoi, pi_rho2, ci, di,
+              vi, cut_i, back):  # fmt: skip
     """Pair q's contributions to both its particles: to i, the particle whose half
     stencil found the pair, the tuple (drho, acc x, y, XSPH x, y, grad C x, y, the
     shifting's x, y, div r, whether j was cut at the last step (its div r below
@@ -177,7 +181,8 @@ def pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci,
     and j swapped, so that the kernel, its gradient, the divisions and the viscosity are
     taken once a pair. No branches, so that the loop over a batch vectorises; the
     per-particle quotients (P_j/rho_j^2, m_j/rho_j) come with the neighbour, as a
-    division costs what ten multiplications do."""
+    division costs what ten multiplications do. `recording`: f and W_ij go to rows FR and
+    WIJ of the scratch, for the batch's record."""
     dx, dy, r2, du, dw = nb[DX, q], nb[DY, q], nb[R2, q], nb[DU, q], nb[DW, q]
     mj, rhoj = nb[MASS, q], nb[RHO, q]
     r = math.sqrt(r2)
@@ -187,6 +192,9 @@ def pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci,
     cbar = 0.5 * (ci + nb[SOUND, q])
     visc = artificial_viscosity(vdotr, r2, h, prm.eta2h2, prm.alpha, prm.beta, cbar, inv_rhobar)
     wij = w_of(kernel, r, h)
+    if recording:  # a constant of the compilation
+        nb[FR, q] = fr
+        nb[WIJ, q] = wij
     # momentum's coefficient of r_ij for i, of r_ji = -r_ij for j
     coef_i = momentum(mj, pi_rho2, nb[P_RHO2, q], visc, fr)
     coef_j = momentum(mi, nb[P_RHO2, q], pi_rho2, visc, fr)
@@ -232,14 +240,16 @@ def pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci,
 
 
 @njit(cache=True, inline="always")
-def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, f, rec, k,
-                   sums):  # fmt: skip
+def add_pair_batch(kernel, h, prm, shifting, diffusing, recording, nb, back, index, count, f,
+                   rec, k, sums, record, at):  # fmt: skip
     """The first `count` pairs (k, index[q]) of the scratch: copies what the terms read of
     the second particles beside them, so that the loop over them reads unit-stride and
     vectorises, sums the terms, and adds k's to its row of `sums` and each second
     particle's to its own (sums: one row of SUMS a sorted particle). The close pairs'
     push, rare, runs as a loop of its own only where a batch held such a pair, which
-    keeps its divisions out of the vectorised loop."""
+    keeps its divisions out of the vectorised loop. `recording`: the batch's pairs, their
+    second particles and geometry, go to rows at:at + count of `record` (other,
+    geometry)."""
     ui, wi = rec[k, R_U], rec[k, R_W]
     xi, yi = f.pos[k, 0], f.pos[k, 1]
     for q in range(count):
@@ -266,8 +276,8 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
     cut_i = 1.0 if rec[k, R_DIVR] < SURFACE_DIV_R else 0.0
     dr = ax = ay = sx = sy = gcx = gcy = shx = shy = dvr = cut = tx = ty = close = 0.0
     for q in range(count):
-        t = pair_both(kernel, h, prm, shifting, diffusing, nb, q, mi, rhoi, pi_rho2, ci, di,
-                      vi, cut_i, back)  # fmt: skip
+        t = pair_both(kernel, h, prm, shifting, diffusing, recording, nb, q, mi, rhoi, pi_rho2,
+                      ci, di, vi, cut_i, back)  # fmt: skip
         dr += t[0]
         ax += t[1]
         ay += t[2]
@@ -302,6 +312,15 @@ def add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index, count, 
     for s, v in enumerate((dr, ax, ay, sx, sy, gcx, gcy, shx, shy, dvr, cut, tx, ty)):
         if s < n_back:
             sums[k, s] += v
+    if recording:
+        other, geometry = record
+        for q in range(count):
+            other[at + q] = index[q]
+            geometry[at + q, GX] = nb[DX, q]
+            geometry[at + q, GY] = nb[DY, q]
+            geometry[at + q, GR2] = nb[R2, q]
+            geometry[at + q, GF] = nb[FR, q]
+            geometry[at + q, GW] = nb[WIJ, q]
 
 
 @njit(cache=True, inline="always")
@@ -338,16 +357,37 @@ def band_groups(cell_start, nx, ny, width, phase, groups):
     return runs
 
 
+@njit(cache=True)
+def record_regions(cell_start, nx, ny, width, phase, runs, room, base):
+    """Where each run of bands of a phase (band_groups' runs) records its pairs: run g
+    from row out[g], its particles' room (room: the running sum of each sorted
+    particle's) side by side, the first from row `base`."""
+    groups = runs.shape[0] - 1
+    out = np.empty(groups + 1, dtype=np.int64)
+    out[0] = base
+    for g in range(groups):
+        total = 0
+        for q in range(runs[g], runs[g + 1]):
+            bx0 = (phase + 2 * q) * width
+            bx1 = min(bx0 + width, nx) - 1
+            for cy in range(ny):
+                total += room[cell_start[cy * nx + bx1 + 1]] - room[cell_start[cy * nx + bx0]]
+        out[g + 1] = out[g] + total
+    return out
+
+
 @functools.cache
-def pair_rates_of(kernel, shifting, diffusing):
+def pair_rates_of(kernel, shifting, diffusing, recording=False):
     """pair_rates compiled for one kernel (kernel.CUBIC_SPLINE or WENDLAND_C2), with or
     without particle shifting and delta-SPH's diffusion, each a constant of its
     compilation (compiled when first asked for): read from the parameters at run time,
-    any of the three kept the compiler from vectorising the sums over pairs."""
-    KERNEL, SHIFTING, DIFFUSING = kernel, shifting, diffusing
+    any of the three kept the compiler from vectorising the sums over pairs. With
+    `recording`, the loop also keeps every pair it sums (dual time stepping's frozen
+    pairs, sphfem.fluid.frozen)."""
+    KERNEL, SHIFTING, DIFFUSING, RECORDING = kernel, shifting, diffusing, recording
 
     @njit(cache=True, parallel=True, fastmath=True)
-    def pair_rates(f, grid, prm, blocking, out, groups):
+    def pair_rates(f, grid, prm, blocking, out, groups, record):
         """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
         arrays in cell order; f.order[k] is the original index of sorted particle k, and
         original indices < f.n_fluid are fluid particles, the rest ghosts) into out
@@ -361,7 +401,16 @@ def pair_rates_of(kernel, shifting, diffusing):
         (band_groups): a band
         adds to the sums of its own columns and of reach columns either side, so two
         bands at once never add to the same particle, and each particle's sums are added
-        in the same order whatever the thread count."""
+        in the same order whatever the thread count.
+
+        When recording, `record` is (room, start, end, other, geometry): sorted particle
+        k's pairs (k, other[q]) go to rows q = start[k]:end[k] of other and geometry (GX
+        ... GW, their r_ij, |r_ij|^2, f and W_ij as the sums took them), in the order
+        the sums take them. Each thread writes its particles' side by side, in the order
+        it takes them, from a region of its own that has room for every candidate of
+        their half stencils (room: the running sum of each particle's,
+        frozen.pair_record), so that the acoustic loop, which takes them in the same
+        order, reads them as a stream. Not recording, it is not read."""
         x0, y0, cell_size, nx, ny, reach = grid
         pos, vel, rho, pres, mass, sound = f.pos, f.vel, f.rho, f.pres, f.mass, f.sound
         order, cell_start, divr_prev, n_fluid = f.order, f.cell_start, f.divr_prev, f.n_fluid
@@ -369,7 +418,10 @@ def pair_rates_of(kernel, shifting, diffusing):
         # inside it, Numba's parallel loop left them unwritten
         acc, drho, xsph, shift, divr = out
         h, xsph_eps = prm.h, prm.xsph
-        kernel, shifting, diffusing = KERNEL, SHIFTING, DIFFUSING  # constants
+        kernel, shifting, diffusing, recording = KERNEL, SHIFTING, DIFFUSING, RECORDING
+        room, rec_start, rec_end, rec_other, rec_geometry = record
+        kept = (rec_other, rec_geometry)
+        base = 0  # the first row of a phase's records
         r2max = 4.0 * h * h
         n = pos.shape[0]
         # what a particle's neighbours read of it, in one row of 8 doubles (a cache line) a
@@ -403,7 +455,12 @@ def pair_rates_of(kernel, shifting, diffusing):
         # idle in the dam break, whose water fills an eighth of the tank's width
         for phase in range(2):
             runs = band_groups(cell_start, nx, ny, width, phase, groups)
+            regions = runs  # not read unless recording
+            if recording:
+                regions = record_regions(cell_start, nx, ny, width, phase, runs, room, base)
+                base = regions[groups]
             for g in prange(groups):
+                at_g = regions[g] if recording else 0  # the thread's next record
                 nb = np.empty((SCRATCH_ROWS, BATCH))
                 back = np.empty((SUMS, BATCH))
                 index = np.empty(BATCH, dtype=np.int64)
@@ -417,6 +474,7 @@ def pair_rates_of(kernel, shifting, diffusing):
                             jx0, jx1, _, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
                             blocked_somewhere = blocking.end[k] > blocking.begin[k]
                             count = 0
+                            at = at_g
                             for jy in range(cy, jy1 + 1):
                                 # the rest of its own row, then the rows above: each pair
                                 # once (cells are numbered row by row)
@@ -439,11 +497,17 @@ def pair_rates_of(kernel, shifting, diffusing):
                                     count += keep
                                     if count == BATCH:
                                         add_pair_batch(kernel, h, prm, shifting, diffusing,
-                                                       nb, back, index, count, f, rec, k,
-                                                       sums)  # fmt: skip
+                                                       recording, nb, back, index, count, f,
+                                                       rec, k, sums, kept, at)  # fmt: skip
+                                        at += count
                                         count = 0
-                            add_pair_batch(kernel, h, prm, shifting, diffusing, nb, back, index,
-                                           count, f, rec, k, sums)  # fmt: skip
+                            add_pair_batch(kernel, h, prm, shifting, diffusing, recording, nb,
+                                           back, index, count, f, rec, k, sums, kept,
+                                           at)  # fmt: skip
+                            if recording:
+                                rec_start[k] = at_g
+                                rec_end[k] = at + count
+                                at_g = at + count
         for k in prange(n):
             i = order[k]
             if i >= n_fluid:
@@ -485,11 +549,23 @@ def pair_rates_of(kernel, shifting, diffusing):
     return pair_rates
 
 
-def pair_rates(f, grid, prm, blocking, out):
+# what a loop that does not record is handed for its record (it reads none of it)
+NO_RECORD = (
+    np.zeros(1, dtype=np.int64),
+    np.zeros(1, dtype=np.int64),
+    np.zeros(1, dtype=np.int64),
+    np.zeros(1, dtype=np.int64),
+    np.zeros((1, GEOMETRY)),
+)
+
+
+def pair_rates(f, grid, prm, blocking, out, record=None):
     """The rates of the fluid particles into out: the compiled loop (pair_rates_of) of
-    the parameters' kernel, shifting and diffusion."""
-    pair_rates_of(int(prm.kernel), prm.shift_coef > 0.0, prm.delta_coef > 0.0)(
-        f, grid, prm, blocking, out, numba.get_num_threads()
+    the parameters' kernel, shifting and diffusion; with `record` (room, start, end,
+    other, geometry: frozen.pair_record), keeping the pairs it sums there."""
+    recording = record is not None
+    pair_rates_of(int(prm.kernel), prm.shift_coef > 0.0, prm.delta_coef > 0.0, recording)(
+        f, grid, prm, blocking, out, numba.get_num_threads(), record if recording else NO_RECORD
     )
 
 

@@ -1,10 +1,11 @@
 """Dual time stepping's acoustic rates: the pair terms over frozen pairs (docs/method.md,
 section 2, "Dual time stepping").
 
-An advection step finds the pairs, as the pair loop keeps them (half stencil, within 2h,
-not of two ghosts, not cut off by a solid), and keeps each pair's geometry at that
-instant: r_ij, |r_ij|^2, f = (dW/dr)/|r_ij| and W_ij (`frozen_pairs`). The acoustic
-steps that follow take continuity, momentum with Monaghan's viscosity, XSPH and delta-SPH
+An advection step's pair loop keeps the pairs it sums (half stencil, within 2h, not of
+two ghosts, not cut off by a solid) with each pair's geometry at that instant: r_ij,
+|r_ij|^2, f = (dW/dr)/|r_ij| and W_ij (`frozen_pairs`; equations.pair_rates records
+them as it takes them, so that the pairs are found once). The acoustic steps that
+follow take continuity, momentum with Monaghan's viscosity, XSPH and delta-SPH
 over those pairs with the particles' present velocity, density and pressure
 (`acoustic_rates`): the neighbours are not searched and the kernel is not evaluated; the
 shift is the advection step's (`sphfem.fluid.stepper`). At the advection step's own
@@ -15,14 +16,12 @@ threads take the same alternate bands of columns of cells (the field's, frozen w
 pairs), so the rates are the same bit for bit with any thread count.
 """
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from sphfem.fluid.equations import band_groups, band_width, blocked_pair
-from sphfem.fluid.kernel import dwdr_of, w_of
+from sphfem.fluid.equations import GEOMETRY, GF, GR2, GW, GX, GY, band_groups, band_width
 from sphfem.fluid.neighbours import cell_of, stencil
 from sphfem.fluid.pair_terms import (
     artificial_viscosity,
@@ -32,91 +31,96 @@ from sphfem.fluid.pair_terms import (
     xsph_weight,
 )
 
-# a frozen pair's geometry, one row a pair: r_ij (x, y), |r_ij|^2, f = (dW/dr)/|r_ij|, W_ij
-GX, GY, GR2, GF, GW = range(5)
-
 
 class FrozenPairs(NamedTuple):
-    """The pairs of an advection step: pairs start[k]:start[k+1] are (k, other[q]) of
-    sorted particle k, with geometry[q] (GX ... GW); `width`, the pair loop's band width
-    at that instant."""
+    """The pairs of an advection step: pairs start[k]:end[k] are (k, other[q]) of sorted
+    particle k, with geometry[q] (equations.GX ... GW); `width`, the pair loop's band
+    width at that instant."""
 
     start: np.ndarray
+    end: np.ndarray
     other: np.ndarray
     geometry: np.ndarray
     width: int
 
-
-@njit(cache=True, inline="always")
-def _kept(pos, order, n_fluid, blocking, k, m, r2max):
-    dx, dy = pos[k, 0] - pos[m, 0], pos[k, 1] - pos[m, 1]
-    r2 = dx * dx + dy * dy
-    if r2 >= r2max or r2 == 0.0 or (order[k] >= n_fluid and order[m] >= n_fluid):
-        return False
-    if blocking.end[k] > blocking.begin[k]:
-        return not blocked_pair(pos[k, 0], pos[k, 1], pos[m, 0], pos[m, 1], blocking, k, m)
-    return True
+    @property
+    def count(self) -> int:
+        """How many pairs there are."""
+        return int(np.sum(self.end - self.start))
 
 
 @njit(cache=True, parallel=True)
-def _frozen_pairs(pos, order, n_fluid, cell_start, grid, h, kernel, blocking):
+def _half_stencil_room(pos, cell_start, grid):
+    """Each sorted particle's candidates in its half stencil (the pair loop's: the rest of
+    its own row of cells, the rows above), which bound its pairs."""
     x0, y0, cell_size, nx, ny, reach = grid
     n = pos.shape[0]
-    r2max = 4.0 * h * h
-    count = np.zeros(n + 1, dtype=np.int64)
-    for k in prange(n):  # count, then fill: each particle writes its own rows
+    room = np.zeros(n + 1, dtype=np.int64)
+    for k in prange(n):
         jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
         cy = cell_of(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny)[1]
         c = 0
         for jy in range(cy, jy1 + 1):
             m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
-            for m in range(m0, cell_start[jy * nx + jx1 + 1]):
-                c += _kept(pos, order, n_fluid, blocking, k, m, r2max)
-        count[k + 1] = c
-    start = np.cumsum(count)
-    other = np.empty(start[n], dtype=np.int64)
-    geometry = np.empty((start[n], 5))
-    for k in prange(n):
-        jx0, jx1, _, jy1 = stencil(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny, reach)
-        cy = cell_of(pos[k, 0], pos[k, 1], x0, y0, cell_size, nx, ny)[1]
-        q = start[k]
-        for jy in range(cy, jy1 + 1):
-            m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
-            for m in range(m0, cell_start[jy * nx + jx1 + 1]):
-                if not _kept(pos, order, n_fluid, blocking, k, m, r2max):
-                    continue
-                dx, dy = pos[k, 0] - pos[m, 0], pos[k, 1] - pos[m, 1]
-                r2 = dx * dx + dy * dy
-                r = math.sqrt(r2)
-                other[q] = m
-                geometry[q, GX] = dx
-                geometry[q, GY] = dy
-                geometry[q, GR2] = r2
-                geometry[q, GF] = dwdr_of(kernel, r, h) / r
-                geometry[q, GW] = w_of(kernel, r, h)
-                q += 1
-    return start, other, geometry
+            c += max(cell_start[jy * nx + jx1 + 1] - m0, 0)
+        room[k + 1] = c
+    return room
 
 
-def frozen_pairs(f, grid, prm, blocking) -> FrozenPairs:
-    """The pairs of the field f (solver.ParticleField) as the pair loop keeps them, with
-    the cell grid's search tuple and the pair parameters (equations.PairParameters)."""
-    start, other, geometry = _frozen_pairs(
-        f.pos, f.order, f.n_fluid, f.cell_start, grid, prm.h, prm.kernel, blocking
-    )
+class PairBuffers:
+    """The arrays an advection step records its pairs into, kept from one advection step
+    to the next and grown when short: some 17 MB for the paper's tank, which, allocated
+    afresh, the memory's first touch would make cost more than the recording."""
+
+    def __init__(self):
+        self.other = np.empty(0, dtype=np.int64)
+        self.geometry = np.empty((0, GEOMETRY))
+
+    def take(self, size):
+        """(other, geometry) with room for `size` pairs."""
+        if len(self.other) < size:
+            size = int(1.25 * size)
+            self.other, self.geometry = np.empty(size, dtype=np.int64), np.empty((size, GEOMETRY))
+        return self.other, self.geometry
+
+
+def pair_record(f, grid, buffers: PairBuffers | None = None):
+    """What the pair loop records the field f's pairs into (equations.pair_rates):
+    (room, start, end, other, geometry), room the running sum of each sorted particle's
+    candidates in its half stencil, which bound its pairs; `buffers`: arrays to reuse
+    (fresh ones without)."""
+    room = np.cumsum(_half_stencil_room(f.pos, f.cell_start, grid))
+    other, geometry = (buffers or PairBuffers()).take(int(room[-1]))
+    n = len(f.pos)
+    return room, np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64), other, geometry
+
+
+def frozen(f, grid, record) -> FrozenPairs:
+    """The frozen pairs of the field f once the pair loop has filled `record`
+    (pair_record), with the loop's band width then."""
     x = f.pos[:, 0]
     # the pair loop's bands (equations.pair_rates_of), which keep its threads apart
     width = band_width(x.min(initial=np.inf), x.max(initial=-np.inf), grid[2], grid[5], len(x))
-    return FrozenPairs(start, other, geometry, int(width))
+    return FrozenPairs(*record[1:], int(width))
+
+
+def frozen_pairs(scheme, f, blocking, buffers: PairBuffers | None = None):
+    """(rates, pairs): the rates of the field f (scheme: solver.FluidScheme; blocking:
+    its lists for f) and its pairs as the pair loop sums them (half stencil, within 2h,
+    not of two ghosts, not cut off by a solid), recorded by the loop itself."""
+    grid = scheme.grid.search
+    record = pair_record(f, grid, buffers)
+    rates = scheme.rates(f, blocking=blocking, record=record)
+    return rates, frozen(f, grid, record)
 
 
 ACOUSTIC_SUMS = 5  # drho, acc x, y, XSPH x, y
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def _acoustic_rates(pairs_start, other, geometry, width, pos, vel, rho, pres, mass, sound,
-                    dyn, order, n_fluid, cell_start, nx, ny, h, eta2h2, alpha, beta, xsph_eps,
-                    delta_coef, acc, drho, xsph, groups):  # fmt: skip
+def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rho, pres, mass,
+                    sound, dyn, order, n_fluid, cell_start, nx, ny, h, eta2h2, alpha, beta,
+                    xsph_eps, delta_coef, acc, drho, xsph, groups):  # fmt: skip
     n = pos.shape[0]
     sums = np.empty((n, ACOUSTIC_SUMS))
     p_rho2 = np.empty(n)
@@ -137,7 +141,7 @@ def _acoustic_rates(pairs_start, other, geometry, width, pos, vel, rho, pres, ma
                         ui, wi, mi, rhoi, ci = vel[k, 0], vel[k, 1], mass[k], rho[k], sound[k]
                         pk, di, vi = p_rho2[k], dyn[k], vol[k]
                         dr = ax = ay = sx = sy = 0.0
-                        for q in range(pairs_start[k], pairs_start[k + 1]):
+                        for q in range(pairs_start[k], pairs_end[k]):
                             j = other[q]
                             dx, dy, r2 = geometry[q, GX], geometry[q, GY], geometry[q, GR2]
                             fr, w = geometry[q, GF], geometry[q, GW]
@@ -189,8 +193,9 @@ def acoustic_rates(f, pairs: FrozenPairs, grid, prm, threads):
     n = f.n_fluid
     acc, drho, xsph = np.empty((n, 2)), np.empty(n), np.empty((n, 2))
     _acoustic_rates(
-        pairs.start, pairs.other, pairs.geometry, pairs.width, f.pos, f.vel, f.rho, f.pres,
-        f.mass, f.sound, f.dyn, f.order, f.n_fluid, f.cell_start, grid[3], grid[4], prm.h,
-        prm.eta2h2, prm.alpha, prm.beta, prm.xsph, prm.delta_coef, acc, drho, xsph, threads,
+        pairs.start, pairs.end, pairs.other, pairs.geometry, pairs.width, f.pos, f.vel, f.rho,
+        f.pres, f.mass, f.sound, f.dyn, f.order, f.n_fluid, f.cell_start, grid[3], grid[4],
+        prm.h, prm.eta2h2, prm.alpha, prm.beta, prm.xsph, prm.delta_coef, acc, drho, xsph,
+        threads,
     )  # fmt: skip
     return acc, drho, xsph

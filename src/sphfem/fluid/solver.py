@@ -246,15 +246,16 @@ class FluidScheme:
         g = self.grid
         return sort_into_cells(pos, *g.cells)[0]
 
-    def rates(self, f: ParticleField, blockers=None, blocking=None) -> Rates:
+    def rates(self, f: ParticleField, blockers=None, blocking=None, record=None) -> Rates:
         """The rates of the fluid particles (equations.Rates), body forces excluded; the
         shift is the step's displacement by particle shifting (0 without). `blockers`:
         (n, 4) segments (ax, ay, bx, by) no pair may see across; `blocking`: their lists
-        per particle (`blocking`), if the caller has them."""
+        per particle (`blocking`), if the caller has them; `record`: where the pair loop
+        keeps the pairs it sums (frozen.pair_record)."""
         out = allocate_rates(f.n_fluid)
         if blocking is None:
             blocking = self.blocking(f, blockers)
-        pair_rates(f, self.grid.search, self.pair_parameters, blocking, out)
+        pair_rates(f, self.grid.search, self.pair_parameters, blocking, out, record)
         return out
 
     def blocking(self, f: ParticleField, blockers=None) -> Blocking:

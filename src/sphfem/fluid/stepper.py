@@ -12,7 +12,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from sphfem.fluid.frozen import FrozenPairs, acoustic_rates, frozen_pairs
+from sphfem.fluid.frozen import FrozenPairs, PairBuffers, acoustic_rates, frozen_pairs
 from sphfem.fluid.leapfrog import kick_drift, max_norm, predict
 from sphfem.motion import add_body_forces, frame_power
 
@@ -123,6 +123,7 @@ class FluidStepper:
         self.scheme, self.motion, self.gravity, self.cfl = scheme, motion, gravity, cfl
         self.dual, self.advection_reach = dual, advection_reach
         self.advection: Advection | None = None
+        self.pair_buffers = PairBuffers()  # what advection steps record their pairs into
         self.advection_steps = 0  # full rate evaluations taken (dual time stepping)
 
     def rates(self, state: FluidState, kin, blockers=None, fresh=False) -> FluidRates:
@@ -149,11 +150,13 @@ class FluidStepper:
                 state.pos, vel_n, rho_n, state.mass, body, state.divr
             )
             blocking = self.scheme.blocking(fld, blockers)
-            acc, drho, xsph, shift, divr = self.scheme.rates(fld, blocking=blocking)
+            if self.dual:  # an advection step: the pair loop keeps its pairs
+                rates, pairs = frozen_pairs(self.scheme, fld, blocking, self.pair_buffers)
+            else:
+                rates = self.scheme.rates(fld, blocking=blocking)
+            acc, drho, xsph, shift, divr = rates
             drift = Drift(xsph, shift, divr)
             if self.dual:
-                sch = self.scheme
-                pairs = frozen_pairs(fld, sch.grid.search, sch.pair_parameters, blocking)
                 self.advection = Advection(
                     fld, ghosts, pairs, state.pos.copy(), state.ids, divr, state.t, shift
                 )
