@@ -27,17 +27,23 @@ def acoustic_of(sim, fld, ghosts, vel, rho, blockers=None, body=(0.0, -G)):
     return now, acoustic_rates(now, pairs, sch.grid.search, sch.pair_parameters, 1)
 
 
-@pytest.mark.parametrize("kernel", ["cubic_spline", "wendland_c2"])
+# the kernels, with delta-SPH on one (each is a pair loop compiled to record its pairs,
+# a minute on a slow machine: the runs below and the thread-count script share these)
+ACOUSTIC_SCHEMES = [{"kernel": "cubic_spline"}, {"kernel": "wendland_c2", "delta_sph": 0.1}]
+
+
+@pytest.mark.parametrize("scheme", ACOUSTIC_SCHEMES)
 @pytest.mark.parametrize("blockers", [None, BAFFLE])
-def test_acoustic_rates_are_the_pair_terms_over_the_frozen_pairs(kernel, blockers):
+def test_acoustic_rates_are_the_pair_terms_over_the_frozen_pairs(scheme, blockers):
     """At the advection step's instant the acoustic rates are the pair terms' formulas
-    (continuity with delta-SPH, momentum with Monaghan's viscosity, XSPH; brute force over
-    every pair, none across a solid); later, with other velocities and densities, the
-    same formulas at the frozen positions. Walls, corners and a clump denser than one
-    batch of pairs take part."""
-    sim = Simulation(tank_case(scheme={"kernel": kernel, "delta_sph": 0.1}))
+    (continuity, with delta-SPH for the Wendland kernel, momentum with Monaghan's
+    viscosity, XSPH; brute force over every pair, none across a solid); later, with other
+    velocities and densities, the same formulas at the frozen positions. Walls, corners
+    and a clump denser than one batch of pairs take part."""
+    sim = Simulation(tank_case(scheme=scheme))
     prm = sim.scheme.pair_parameters
-    assert prm.kernel == KERNELS[kernel] and prm.shift_coef == 0.0
+    assert prm.kernel == KERNELS[scheme["kernel"]] and prm.shift_coef == 0.0
+    assert (prm.delta_coef > 0.0) == ("delta_sph" in scheme)
     rng = np.random.default_rng(11)
     pos, vel, rho, mass = disordered_field(sim, rng, clump=2 * BATCH)
     fld, ghosts = sim.scheme.field_and_ghosts(pos, vel, rho, mass, body=(0.0, -G))
@@ -133,7 +139,7 @@ from sphfem import Simulation
 from sphfem.fluid.frozen import acoustic_rates, frozen_pairs
 from tests.conftest import tank_case
 from tests.test_pair_rates import BATCH, disordered_field
-sim = Simulation(tank_case(scheme={"delta_sph": 0.1}))
+sim = Simulation(tank_case(scheme={"kernel": "wendland_c2", "delta_sph": 0.1}))
 pos, vel, rho, mass = disordered_field(sim, np.random.default_rng(9), clump=BATCH)
 fld = sim.scheme.field(pos, vel, rho, mass, body=(0.0, -9.81))
 g, prm = sim.scheme.grid.search, sim.scheme.pair_parameters
