@@ -11,7 +11,15 @@ from sphfem.fluid.neighbours import (
     closest_pair,
     sort_into_cells,
 )
-from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, mirror_ghosts, reflect_into_tank
+from sphfem.fluid.walls import (
+    BOTTOM,
+    LEFT,
+    RIGHT,
+    TOP,
+    mirror_ghosts,
+    mirrored_velocity,
+    reflect_into_tank,
+)
 
 
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(2, 300), radius=st.floats(0.02, 0.2))
@@ -46,8 +54,11 @@ def test_mirror_ghosts_reflect_position_and_normal_velocity():
         [[0.05, 0.25], [0.97, 0.25], [0.5, 0.02], [0.03, 0.04], [0.5, 0.48], [0.5, 0.25]]
     )
     vel = np.array([[1.0, 2.0]] * len(pos))
-    gpos, gvel, src, flags = mirror_ghosts(pos, vel, L, H, True, reach)
-    ghosts = {(int(s), int(f)): (p, v) for s, f, p, v in zip(src, flags, gpos, gvel, strict=True)}
+    gpos, src, flags = mirror_ghosts(pos, L, H, True, reach)
+    ghosts = {
+        (int(s), int(f)): (p, mirrored_velocity(*vel[s], f))
+        for s, f, p in zip(src, flags, gpos, strict=True)
+    }
     # one ghost per wall within reach, plus the corner ghost; none for the interior particle
     assert sorted(ghosts) == [
         (0, LEFT),
@@ -69,7 +80,7 @@ def test_mirror_ghosts_reflect_position_and_normal_velocity():
     p, v = ghosts[(4, TOP)]
     assert np.allclose(p, [0.5, 0.52]) and np.allclose(v, [1.0, -2.0])
     # an open tank has no top ghost
-    _, _, src_open, flags_open = mirror_ghosts(pos, vel, L, H, False, reach)
+    _, src_open, flags_open = mirror_ghosts(pos, L, H, False, reach)
     assert TOP not in set(flags_open.tolist())
 
 
@@ -78,7 +89,7 @@ def test_ghosts_complete_the_lattice_near_a_corner():
     dx = 0.01
     ii, jj = np.meshgrid(np.arange(10), np.arange(10))
     pos = (np.stack([ii.ravel(), jj.ravel()], axis=1) + 0.5) * dx
-    gpos, _, _, _ = mirror_ghosts(pos, np.zeros_like(pos), 1.0, 1.0, False, 0.027)
+    gpos, _, _ = mirror_ghosts(pos, 1.0, 1.0, False, 0.027)
     expected = {(i, j) for i in range(-3, 10) for j in range(-3, 10) if i < 0 or j < 0}
     got = {tuple(np.round(p / dx - 0.5).astype(int)) for p in gpos}
     assert got == expected

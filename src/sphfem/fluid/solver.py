@@ -24,7 +24,7 @@ from sphfem.fluid.equations import (
 from sphfem.fluid.kernel import CUBIC_SPLINE, SUPPORT, w_of
 from sphfem.fluid.neighbours import CellGrid, closest_pair, sort_into_cells
 from sphfem.fluid.probes import pressure_at, scan_start, surface_at
-from sphfem.fluid.walls import BOTTOM, LEFT, RIGHT, TOP, ghost_pressure, mirror_ghosts
+from sphfem.fluid.walls import ghost_pressure, mirror_ghosts, mirrored_velocity
 
 
 @dataclass(frozen=True)
@@ -99,8 +99,8 @@ def _gather_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b,
     delta-SPH's dyn in cell order, from the n fluid particles' velocity and density (a
     ghost's from its source src, at the positions all_pos, fluid then ghosts).
 
-    A ghost's velocity is its source's reflected across the walls it mirrors (flags:
-    walls.LEFT ... TOP), the free-slip wall. Its pressure is its source's continued with
+    A ghost's velocity is its source's reflected across the walls it mirrors
+    (walls.mirrored_velocity), the free-slip wall. Its pressure is its source's continued with
     the hydrostatic gradient grad P = rho b across the wall, P_g = P_s + rho_s b.(r_g -
     r_s): the wall's dynamic condition dP/dn = rho b.n, rather than a plain copy of P_s
     (which makes dP/dn = 0 at the wall and leaves a row-to-row pressure zigzag in a
@@ -123,9 +123,7 @@ def _gather_values(all_pos, order, n, src, flags, vel, rho, bx, by, rho0, c0, b,
             p = pressure_of(r, rho0, b)
         else:
             s = src[i - n]
-            fl = flags[i - n]
-            svel[k, 0] = -vel[s, 0] if fl & (LEFT | RIGHT) else vel[s, 0]
-            svel[k, 1] = -vel[s, 1] if fl & (BOTTOM | TOP) else vel[s, 1]
+            svel[k, 0], svel[k, 1] = mirrored_velocity(vel[s, 0], vel[s, 1], flags[i - n])
             gx, gy, sx, sy = all_pos[i, 0], all_pos[i, 1], all_pos[s, 0], all_pos[s, 1]
             p = ghost_pressure(pressure_of(rho[s], rho0, b), rho[s], gx, gy, sx, sy, bx, by)
             r = density_of(p, rho0, b)
@@ -196,9 +194,7 @@ class FluidScheme:
         takes them (Ghosts: every particle's position in original order, each ghost's
         source and the walls it mirrors)."""
         p, g = self.p, self.grid
-        gpos, gvel, src, flags = mirror_ghosts(
-            pos, vel, p.tank_length, p.tank_height, p.lid, SUPPORT * p.h
-        )
+        gpos, src, flags = mirror_ghosts(pos, p.tank_length, p.tank_height, p.lid, SUPPORT * p.h)
         all_pos = np.concatenate([pos, gpos])
         order, cell_start = sort_into_cells(all_pos, *g.cells)
         ghosts = Ghosts(all_pos, src, flags)

@@ -39,13 +39,20 @@ def _mirror_axes(x, y, length, height, lid, reach):
     return mx, my
 
 
+@njit(cache=True, inline="always")
+def mirrored_velocity(u, w, flags):
+    """A ghost's velocity from its source's (u, w): the part normal to each wall it
+    mirrors (flags: LEFT ... TOP) reversed, the free-slip wall."""
+    return (-u if flags & (LEFT | RIGHT) else u), (-w if flags & (BOTTOM | TOP) else w)
+
+
 @njit(cache=True)
-def mirror_ghosts(pos, vel, length, height, lid, reach):
+def mirror_ghosts(pos, length, height, lid, reach):
     """Ghost particles of the walls.
 
-    Returns (gpos, gvel, source, flags): source[k] is the fluid particle ghost
-    k mirrors, flags[k] the walls it was reflected across (LEFT|BOTTOM for a
-    corner ghost).
+    Returns (gpos, source, flags): source[k] is the fluid particle ghost k
+    mirrors, flags[k] the walls it was reflected across (LEFT|BOTTOM for a corner
+    ghost); its velocity is `mirrored_velocity` of its source's.
     """
     n = pos.shape[0]
     count = 0
@@ -53,7 +60,6 @@ def mirror_ghosts(pos, vel, length, height, lid, reach):
         mx, my = _mirror_axes(pos[i, 0], pos[i, 1], length, height, lid, reach)
         count += (mx > 0) + (my > 0) + (mx > 0 and my > 0)
     gpos = np.empty((count, 2))
-    gvel = np.empty((count, 2))
     source = np.empty(count, dtype=np.int64)
     flags = np.empty(count, dtype=np.int64)
     k = 0
@@ -69,28 +75,22 @@ def mirror_ghosts(pos, vel, length, height, lid, reach):
         if mx > 0:
             gpos[k, 0] = xr
             gpos[k, 1] = y
-            gvel[k, 0] = -vel[i, 0]
-            gvel[k, 1] = vel[i, 1]
             source[k] = i
             flags[k] = fx
             k += 1
         if my > 0:
             gpos[k, 0] = x
             gpos[k, 1] = yr
-            gvel[k, 0] = vel[i, 0]
-            gvel[k, 1] = -vel[i, 1]
             source[k] = i
             flags[k] = fy
             k += 1
         if mx > 0 and my > 0:
             gpos[k, 0] = xr
             gpos[k, 1] = yr
-            gvel[k, 0] = -vel[i, 0]
-            gvel[k, 1] = -vel[i, 1]
             source[k] = i
             flags[k] = fx | fy
             k += 1
-    return gpos, gvel, source, flags
+    return gpos, source, flags
 
 
 @njit(cache=True)
