@@ -24,6 +24,10 @@ class Laps:
         self.seconds[part] = self.seconds.get(part, 0.0) + (now - self.last)
         self.last = now
 
+    def fold(self, part: str):
+        """All the seconds so far into one part of that name."""
+        self.seconds = {part: sum(self.seconds.values())}
+
     def shares(self) -> dict[str, float]:
         """Each part's seconds, largest first."""
         return dict(sorted(self.seconds.items(), key=lambda kv: -kv[1]))

@@ -141,9 +141,9 @@ class Simulation:
         dual time stepping, an advection step)."""
         if self.scheme is None:
             return self.fluid.rates(state, kin)
-        advected = getattr(self.fluid, "advection_steps", 0)
+        advected = self.fluid.advection_steps
         rates = self.fluid.rates(state, kin, self.blocking_segments(), fresh=fresh)
-        if not getattr(self.fluid, "dual", False):
+        if not self.fluid.dual:
             self.laps.lap("fluid rates")
         elif self.fluid.advection_steps > advected:
             self.laps.lap("fluid rates, advection steps")
@@ -502,7 +502,7 @@ class Simulation:
                     outputs.after_step(state)
                     self.laps.lap("outputs")
                     if state.step == steps0 + 1:  # its own part: it compiles the loops
-                        self.laps.seconds = {"first step": sum(self.laps.seconds.values())}
+                        self.laps.fold("first step")
                     if progress is not None:
                         progress(state)
         except BaseException as exc:
@@ -511,7 +511,8 @@ class Simulation:
             self.state = state
             raise
         wall = time.perf_counter() - wall0  # the loop's, which its parts add up to
-        outputs.close(info=self.run_info())
+        info = self.run_info()
+        outputs.close(info=info)
         self.state = state
         return Result(
             series=outputs.series.arrays(),
@@ -520,14 +521,14 @@ class Simulation:
             wall_time=wall,
             steps=state.step - steps0,
             particles=len(state.mass),
-            info=self.run_info(),
+            info=info,
         )
 
     def run_info(self) -> dict:
         """What the run's status.json and `sphfem run` report of its cost: the wall
         seconds of the loop's parts and, with dual time stepping, its advection steps."""
         info = {"wall_s_by_part": self.laps.shares()}
-        if getattr(self.fluid, "dual", False):
+        if self.fluid.dual:
             info["advection_steps"] = self.fluid.advection_steps
         return info
 

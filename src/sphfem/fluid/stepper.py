@@ -230,6 +230,8 @@ class NoFluid:
     a step that only moves the clock."""
 
     scheme = None
+    dual = False
+    advection_steps = 0
 
     def __init__(self, time_step):
         self.dt = time_step
