@@ -156,132 +156,139 @@ def element_mass(elements, wdet, nval, density, lumped):
     return me
 
 
+@njit(cache=True, inline="always")
+def _displacement_gradient(e, g, elements, disp, alpha, grads, na):
+    """H = du/dX at Gauss point g of element e: its nodes, then its na - 4 incompatible
+    modes (grads' third axis: nodes + modes)."""
+    h00 = 0.0
+    h01 = 0.0
+    h10 = 0.0
+    h11 = 0.0
+    for a in range(na):
+        if a < 4:
+            ux = disp[2 * elements[e, a]]
+            uy = disp[2 * elements[e, a] + 1]
+        else:
+            ux = alpha[e, 2 * (a - 4)]
+            uy = alpha[e, 2 * (a - 4) + 1]
+        g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+        h00 += ux * g1
+        h01 += ux * g2
+        h10 += uy * g1
+        h11 += uy * g2
+    return h00, h01, h10, h11
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b, na):
+    """Tangent (nd x nd) and internal force (nd) of element e, nd = 2 (nodes + modes):
+    12 for the element with incompatible modes (dofs: 4 nodes, then 2 modes), 8 without.
+
+    ke, fe, b (3 x nd) are work arrays owned by the element: no allocation here.
+    """
+    nd = 2 * na
+    d00, d01, d11, d22 = dmat[0, 0], dmat[0, 1], dmat[1, 1], dmat[2, 2]
+    for p in range(nd):
+        fe[p] = 0.0
+        for q in range(nd):
+            ke[p, q] = 0.0
+    for g in range(4):
+        h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads, na)
+        f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
+        e11, e22, g12 = _green_strain(h00, h01, h10, h11)
+        # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
+        s11 = d00 * e11 + d01 * e22
+        s22 = d01 * e11 + d11 * e22
+        s12 = d22 * g12
+        w = wdet[e, g]
+        for a in range(na):
+            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            b[0, 2 * a] = f11 * g1
+            b[0, 2 * a + 1] = f21 * g1
+            b[1, 2 * a] = f12 * g2
+            b[1, 2 * a + 1] = f22 * g2
+            b[2, 2 * a] = f11 * g2 + f12 * g1
+            b[2, 2 * a + 1] = f21 * g2 + f22 * g1
+        for p in range(nd):
+            fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
+            db0 = w * (d00 * b[0, p] + d01 * b[1, p])
+            db1 = w * (d01 * b[0, p] + d11 * b[1, p])
+            db2 = w * d22 * b[2, p]
+            for q in range(p, nd):
+                ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
+        for a in range(na):
+            ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
+            sa1 = w * (s11 * ga1 + s12 * ga2)
+            sa2 = w * (s12 * ga1 + s22 * ga2)
+            for c in range(a, na):
+                kg = sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1]
+                ke[2 * a, 2 * c] += kg
+                ke[2 * a + 1, 2 * c + 1] += kg
+    # symmetric: the loops above filled the upper triangle (q >= p; c >= a)
+    for p in range(nd):
+        for q in range(p):
+            ke[p, q] = ke[q, p]
+
+
+@njit(cache=True, inline="always", fastmath=True)
+def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f, ni):
+    """Eliminate the ni mode dofs of one element (the last ni of its 8 + ni) by Gaussian
+    elimination (partial pivoting) on the augmented system [Kii | Kic fi] held in aug
+    (ni x (ni + 9)); with ni = 0, kc and fc are the element's own."""
+    for r in range(ni):
+        for c in range(ni):
+            aug[r, c] = ke[8 + r, 8 + c]
+        for c in range(8):
+            aug[r, ni + c] = ke[8 + r, c]
+        aug[r, ni + 8] = fe[8 + r]
+    for col in range(ni):
+        piv = col
+        for r in range(col + 1, ni):
+            if abs(aug[r, col]) > abs(aug[piv, col]):
+                piv = r
+        if piv != col:
+            for c in range(ni + 9):
+                tmp = aug[col, c]
+                aug[col, c] = aug[piv, c]
+                aug[piv, c] = tmp
+        inv = 1.0 / aug[col, col]
+        for c in range(col, ni + 9):
+            aug[col, c] *= inv
+        for r in range(ni):
+            if r != col:
+                fac = aug[r, col]
+                if fac != 0.0:
+                    for c in range(col, ni + 9):
+                        aug[r, c] -= fac * aug[col, c]
+    # aug[:, ni:ni + 8] = Kii^-1 Kic, aug[:, ni + 8] = Kii^-1 fi
+    for p in range(8):
+        acc = 0.0
+        for r in range(ni):
+            acc += ke[p, 8 + r] * aug[r, ni + 8]
+        fc[e, p] = fe[p] - acc
+        for q in range(8):
+            acc = 0.0
+            for r in range(ni):
+                acc += ke[p, 8 + r] * aug[r, ni + q]
+            kc[e, p, q] = ke[p, q] - acc
+    for r in range(ni):
+        recover_f[e, r] = aug[r, ni + 8]
+        for q in range(8):
+            recover_k[e, r, q] = aug[r, ni + q]
+
+
 def element_kernels(n_modes):
     """The compiled element loops of the quadrilateral with n_modes incompatible-mode
     vectors (2, or 0 for the plain element): (element_system, update_modes,
     strain_energy). The element's sizes are constants of each compilation, so that the
     loops unroll as they would for literal sizes (read from the arrays instead, the
-    element loop took 1.7 times as long)."""
+    element loop took 1.7 times as long). The helpers they inline are module functions
+    that take the sizes as arguments: a compiled function in a closure's cells is pickled
+    with an identity new in every process, so the closures that held them missed Numba's
+    cache and compiled anew in each process (8.5 s for a run with a solid)."""
     NA = 4 + n_modes  # nodes + modes: the columns of the gradients
     ND = 2 * NA  # the element's dofs before condensation
     NI = 2 * n_modes  # its internal dofs
-
-    @njit(cache=True, inline="always")
-    def _displacement_gradient(e, g, elements, disp, alpha, grads):
-        """H = du/dX at Gauss point g of element e: its nodes, then its incompatible modes
-        (grads' third axis: nodes + modes)."""
-        h00 = 0.0
-        h01 = 0.0
-        h10 = 0.0
-        h11 = 0.0
-        for a in range(NA):
-            if a < 4:
-                ux = disp[2 * elements[e, a]]
-                uy = disp[2 * elements[e, a] + 1]
-            else:
-                ux = alpha[e, 2 * (a - 4)]
-                uy = alpha[e, 2 * (a - 4) + 1]
-            g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
-            h00 += ux * g1
-            h01 += ux * g2
-            h10 += uy * g1
-            h11 += uy * g2
-        return h00, h01, h10, h11
-
-    @njit(cache=True, inline="always", fastmath=True)
-    def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b):
-        """Tangent (nd x nd) and internal force (nd) of element e, nd = 2 (nodes + modes):
-        12 for the element with incompatible modes (dofs: 4 nodes, then 2 modes), 8 without.
-
-        ke, fe, b (3 x nd) are work arrays owned by the element: no allocation here.
-        """
-        d00, d01, d11, d22 = dmat[0, 0], dmat[0, 1], dmat[1, 1], dmat[2, 2]
-        for p in range(ND):
-            fe[p] = 0.0
-            for q in range(ND):
-                ke[p, q] = 0.0
-        for g in range(4):
-            h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
-            f11, f12, f21, f22 = 1.0 + h00, h01, h10, 1.0 + h11
-            e11, e22, g12 = _green_strain(h00, h01, h10, h11)
-            # isotropic D: no coupling between normal and shear terms (d02 = d12 = 0)
-            s11 = d00 * e11 + d01 * e22
-            s22 = d01 * e11 + d11 * e22
-            s12 = d22 * g12
-            w = wdet[e, g]
-            for a in range(NA):
-                g1, g2 = grads[e, g, a, 0], grads[e, g, a, 1]
-                b[0, 2 * a] = f11 * g1
-                b[0, 2 * a + 1] = f21 * g1
-                b[1, 2 * a] = f12 * g2
-                b[1, 2 * a + 1] = f22 * g2
-                b[2, 2 * a] = f11 * g2 + f12 * g1
-                b[2, 2 * a + 1] = f21 * g2 + f22 * g1
-            for p in range(ND):
-                fe[p] += w * (b[0, p] * s11 + b[1, p] * s22 + b[2, p] * s12)
-                db0 = w * (d00 * b[0, p] + d01 * b[1, p])
-                db1 = w * (d01 * b[0, p] + d11 * b[1, p])
-                db2 = w * d22 * b[2, p]
-                for q in range(p, ND):
-                    ke[p, q] += b[0, q] * db0 + b[1, q] * db1 + b[2, q] * db2
-            for a in range(NA):
-                ga1, ga2 = grads[e, g, a, 0], grads[e, g, a, 1]
-                sa1 = w * (s11 * ga1 + s12 * ga2)
-                sa2 = w * (s12 * ga1 + s22 * ga2)
-                for c in range(a, NA):
-                    kg = sa1 * grads[e, g, c, 0] + sa2 * grads[e, g, c, 1]
-                    ke[2 * a, 2 * c] += kg
-                    ke[2 * a + 1, 2 * c + 1] += kg
-        # symmetric: the loops above filled the upper triangle (q >= p; c >= a)
-        for p in range(ND):
-            for q in range(p):
-                ke[p, q] = ke[q, p]
-
-    @njit(cache=True, inline="always", fastmath=True)
-    def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f):
-        """Eliminate the NI mode dofs of one element (the last NI of its 8 + NI) by Gaussian
-        elimination (partial pivoting) on the augmented system [Kii | Kic fi] held in aug
-        (NI x (NI + 9)); with NI = 0, kc and fc are the element's own."""
-        for r in range(NI):
-            for c in range(NI):
-                aug[r, c] = ke[8 + r, 8 + c]
-            for c in range(8):
-                aug[r, NI + c] = ke[8 + r, c]
-            aug[r, NI + 8] = fe[8 + r]
-        for col in range(NI):
-            piv = col
-            for r in range(col + 1, NI):
-                if abs(aug[r, col]) > abs(aug[piv, col]):
-                    piv = r
-            if piv != col:
-                for c in range(NI + 9):
-                    tmp = aug[col, c]
-                    aug[col, c] = aug[piv, c]
-                    aug[piv, c] = tmp
-            inv = 1.0 / aug[col, col]
-            for c in range(col, NI + 9):
-                aug[col, c] *= inv
-            for r in range(NI):
-                if r != col:
-                    fac = aug[r, col]
-                    if fac != 0.0:
-                        for c in range(col, NI + 9):
-                            aug[r, c] -= fac * aug[col, c]
-        # aug[:, NI:NI + 8] = Kii^-1 Kic, aug[:, NI + 8] = Kii^-1 fi
-        for p in range(8):
-            acc = 0.0
-            for r in range(NI):
-                acc += ke[p, 8 + r] * aug[r, NI + 8]
-            fc[e, p] = fe[p] - acc
-            for q in range(8):
-                acc = 0.0
-                for r in range(NI):
-                    acc += ke[p, 8 + r] * aug[r, NI + q]
-                kc[e, p, q] = ke[p, q] - acc
-        for r in range(NI):
-            recover_f[e, r] = aug[r, NI + 8]
-            for q in range(8):
-                recover_k[e, r, q] = aug[r, NI + q]
 
     @njit(cache=True, parallel=True, fastmath=True)
     def element_system(
@@ -308,8 +315,8 @@ def element_kernels(n_modes):
             b = np.empty((3, ND))
             aug = np.empty((NI, ND + 1))
             for e in range(blk * n_el // n_blocks, (blk + 1) * n_el // n_blocks):
-                _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b)
-                _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f)
+                _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b, NA)
+                _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f, NI)
 
     @njit(cache=True)
     def update_modes(elements, du, alpha, recover_k, recover_f):
@@ -329,7 +336,7 @@ def element_kernels(n_modes):
         total = 0.0
         for e in range(elements.shape[0]):
             for g in range(4):
-                h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads)
+                h00, h01, h10, h11 = _displacement_gradient(e, g, elements, disp, alpha, grads, NA)
                 ev = _green_strain(h00, h01, h10, h11)
                 w = 0.0
                 for i in range(3):
