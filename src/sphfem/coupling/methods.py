@@ -60,6 +60,7 @@ class SolidLink:
         self.last_contact_ids = np.zeros(0, dtype=np.int64)
         self.last_contact_dv = np.zeros((0, 2))
         self.last_contact_dt = np.zeros(1)
+        self.last_contact_at = None  # their indices then (a hint, not kept in checkpoints)
 
     def contact_owed(self) -> np.ndarray:
         """The contact impulse the solid is still owed for the last step's contact (free

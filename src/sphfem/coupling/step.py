@@ -107,6 +107,7 @@ def advance_coupled(
     part = near[part]
     apply_corrections(pos, vel, acc, part, du_particles, dt, kick)
     link.last_contact_ids = part if ids is None else ids[part]
+    link.last_contact_at = part  # where they are now, until the particles are renumbered
     link.last_contact_dv = du_particles / dt
     link.last_contact_dt = np.array([dt])
     u0 = body.state.u
@@ -144,13 +145,29 @@ def settle_last_contact(link, dt, ids, vel, mass, acc, kick):
     dt_last = float(link.last_contact_dt[0])
     if len(last_ids) == 0 or dt == dt_last:
         return np.zeros(2)
-    where = last_ids if ids is None else indices_of(ids, last_ids)
+    if ids is None:
+        where = last_ids
+    elif link.last_contact_at is not None and still_at(ids, last_ids, link.last_contact_at):
+        where = link.last_contact_at  # not renumbered since: most steps
+    else:
+        where = indices_of(ids, last_ids)
     kept = where >= 0  # a particle removed since (spilled) takes its momentum with it
     where, dv = where[kept], -0.5 * (1.0 - dt / dt_last) * last_dv[kept]
     vel[where] += dv
     if acc is not None:
         acc[where] += dv / kick
     return mass[where] @ dv
+
+
+@njit(cache=True)
+def still_at(ids, wanted, at):
+    """Whether the particles of identities `wanted` are still at indices `at` (ids[at] ==
+    wanted): an O(len(wanted)) check that spares the inverse map of indices_of, an O(n)
+    pass, in the steps between renumberings."""
+    for q in range(wanted.shape[0]):
+        if at[q] < 0 or at[q] >= ids.shape[0] or ids[at[q]] != wanted[q]:
+            return False
+    return True
 
 
 @njit(cache=True)
