@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sphfem.coupling.contact import find_invaders
-from sphfem.coupling.step import indices_of
+from sphfem.coupling.step import indices_of, still_at
 from sphfem.geometry import points_near
 from sphfem.solid.mesh import plate_mesh
 from tests.conftest import distances_to_segments
@@ -387,3 +387,24 @@ def test_the_last_contact_finds_its_particles_after_a_renumbering(n, n_wanted, s
     listed = ids.tolist()
     expected = [listed.index(w) if w in listed else -1 for w in wanted.tolist()]
     assert indices_of(ids, wanted).tolist() == expected
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.integers(1, 200), st.integers(0, 60), st.integers(0, 2**32 - 1), st.booleans())
+def test_the_last_contact_is_taken_at_its_old_indices_only_where_they_still_hold_it(
+    n, n_wanted, seed, renumbered
+):
+    """settle_last_contact's short cut: the last step's contact particles at their
+    indices of then, which must agree with the search by identity (indices_of) whenever
+    still_at accepts them, after a renumbering (a permutation, a particle spilled) or
+    without one."""
+    rng = np.random.default_rng(seed)
+    ids = rng.permutation(3 * n + 1)[:n]
+    at = rng.integers(0, n, n_wanted)  # the last contact's particles, by index
+    wanted = ids[at]
+    if renumbered:
+        ids = rng.permutation(ids)[: n - int(rng.integers(0, 2))]
+    found = indices_of(ids, wanted)
+    assert still_at(ids, wanted, at) == bool(np.array_equal(found, at))
+    if not renumbered:
+        assert still_at(ids, wanted, at)
