@@ -50,7 +50,7 @@ class Series:
         tmp.replace(self.path)  # the open file goes on writing under its new name
         # a row is written through h5py's low-level datasets, one element each, then the
         # file flushed once: h5py's slicing, a lookup and a flush per column took 27 ms a
-        # row of 45 columns on machine D (27 s of the paper's case), this 4
+        # row of 45 columns on machine D (27 s of the paper's case), this 5
         self._columns = [self._h5[c].id for c in columns]
         self._one = h5py.h5s.create_simple((1,))
         self._cell = np.empty(1)

@@ -158,8 +158,8 @@ def element_mass(elements, wdet, nval, density, lumped):
 
 @njit(cache=True, inline="always")
 def _displacement_gradient(e, g, elements, disp, alpha, grads, na):
-    """H = du/dX at Gauss point g of element e: its nodes, then its na - 4 incompatible
-    modes (grads' third axis: nodes + modes)."""
+    """H = du/dX at Gauss point g of element e: its 4 nodes, then its na - 4
+    incompatible-mode vectors (grads' third axis: nodes + modes)."""
     h00 = 0.0
     h01 = 0.0
     h10 = 0.0
