@@ -9,6 +9,9 @@
   C(x, y) = sum_j V_j W(x - r_j) (ghosts included) first falls below 1/2,
   scanning up from the bottom; 1/2 is its value on a flat free surface.
 
+Both weigh with the cubic spline (kernel.kernel_w) whatever kernel the scheme takes,
+so that runs with different kernels are measured alike.
+
 Near a solid: the pressure fit takes the particles as the SPH pairs do, none
 across the solid (the blocking segments of `blockers.py`), so a probe beside a
 3 mm baffle reads its own side's water, not a mix of both sides. There the colour
