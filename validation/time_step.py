@@ -27,7 +27,15 @@ stepping's runs there (dual_E1e7, dual_E1e9, paper_dual) are
         --set solids.0.material.young=1e7 --threads 1
 
 (1e9 likewise; paper_dual without the spacing and the modulus, with 2 threads), each set
-beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25).
+beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25). The paper's resolution
+across the moduli: dual_paper_E1e+11 and dual_paper_E1e+06 are the runs of
+
+    sphfem study --out STUDY --moduli 1e11,1e6 --workers 2 --threads 1 \
+        --set 'scheme.time_stepping="dual"'
+
+set beside docs/study/runs/E1e+11 and E1e+06, and single_paper_E1e+11 is
+
+    sphfem run docs/study/runs/E1e+11/case.toml --out single_paper_E1e+11 --threads 2
 """
 
 import argparse
