@@ -473,13 +473,22 @@ def pair_rates_of(kernel, shifting, diffusing, recording=False):
                             fluid_k = order[k] < n_fluid
                             jx0, jx1, _, jy1 = stencil(xi, yi, x0, y0, cell_size, nx, ny, reach)
                             blocked_somewhere = blocking.end[k] > blocking.begin[k]
-                            count = 0
                             at = at_g
-                            for jy in range(cy, jy1 + 1):
-                                # the rest of its own row, then the rows above: each pair
-                                # once (cells are numbered row by row)
-                                m0 = k + 1 if jy == cy else cell_start[jy * nx + jx0]
-                                for m in range(m0, cell_start[jy * nx + jx1 + 1]):
+                            # the rest of its own row, then the rows above: each pair once
+                            # (cells are numbered row by row), a batch at a time. One call
+                            # of add_pair_batch, whose body is inlined: a second one for
+                            # the last batch doubled the loop's compilation
+                            jy, m, m_end = cy, k + 1, cell_start[cy * nx + jx1 + 1]
+                            while True:
+                                count = 0
+                                while count < BATCH:
+                                    if m == m_end:
+                                        jy += 1
+                                        if jy > jy1:
+                                            break
+                                        m = cell_start[jy * nx + jx0]
+                                        m_end = cell_start[jy * nx + jx1 + 1]
+                                        continue
                                     # gathered into the scratch: the pairs within 2h, not
                                     # coincident, not of two ghosts, not cut off by a solid.
                                     # A candidate is written whether it is one or not, and
@@ -495,19 +504,17 @@ def pair_rates_of(kernel, shifting, diffusing, recording=False):
                                         keep = not blocked_pair(xi, yi, pos[m, 0], pos[m, 1],
                                                                 blocking, k, m)  # fmt: skip
                                     count += keep
-                                    if count == BATCH:
-                                        add_pair_batch(kernel, h, prm, shifting, diffusing,
-                                                       recording, nb, back, index, count, f,
-                                                       rec, k, sums, kept, at)  # fmt: skip
-                                        at += count
-                                        count = 0
-                            add_pair_batch(kernel, h, prm, shifting, diffusing, recording, nb,
-                                           back, index, count, f, rec, k, sums, kept,
-                                           at)  # fmt: skip
+                                    m += 1
+                                add_pair_batch(kernel, h, prm, shifting, diffusing, recording,
+                                               nb, back, index, count, f, rec, k, sums, kept,
+                                               at)  # fmt: skip
+                                at += count
+                                if jy > jy1:
+                                    break
                             if recording:
                                 rec_start[k] = at_g
-                                rec_end[k] = at + count
-                                at_g = at + count
+                                rec_end[k] = at
+                                at_g = at
         for k in prange(n):
             i = order[k]
             if i >= n_fluid:
