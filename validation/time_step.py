@@ -26,7 +26,8 @@ stepping's runs there (dual_E1e7, dual_E1e9, paper_dual) are
         --set 'scheme.time_stepping="dual"' --set resolution.spacing=0.003 \
         --set solids.0.material.young=1e7 --threads 1
 
-(1e9 likewise; paper_dual without the spacing and the modulus, with 2 threads), each set
+(1e9 likewise; paper_dual without the spacing and the modulus, with 2 threads, and
+paper_dual_2 the same again on the pair loop that inlines its batch once), each set
 beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25). The paper's resolution
 across the moduli: dual_paper_E1e+11 and dual_paper_E1e+06 are the runs of
 
