@@ -29,7 +29,8 @@ console = Console(stderr=True)
 
 
 class StepRate(ProgressColumn):
-    """Steps per wall second since the start."""
+    """Steps per wall second since the first step ended: the first compiles the loops
+    on a machine's first run (1-2 minutes, docs/performance.md), which would bias it."""
 
     def render(self, task):
         rate = task.fields.get("step_rate", 0.0)
@@ -104,14 +105,18 @@ def run(
         StepRate(),
         TextColumn("step {task.fields[step]}"),
         TimeRemainingColumn(),
+        TextColumn("{task.fields[note]}", style="yellow"),
         console=console,
         disable=quiet,
         transient=False,
     )
-    wall0 = time.perf_counter()
     with progress:
-        task = progress.add_task("run", total=case.end_time, step=0, step_rate=0.0)
-        start = {"step": None}
+        # the first step compiles the loops where Numba's cache does not hold them yet
+        task = progress.add_task(
+            "run", total=case.end_time, step=0, step_rate=0.0,
+            note="first step: compiling, on a machine's first run 1-2 minutes",
+        )  # fmt: skip
+        start = {"step": None, "wall": None}
         # a polite kill (a cluster's preemption, `kill`) stops the run at the end of its
         # step, which closes the files and says so; raised from the handler itself, the
         # exit could land inside any library call
@@ -122,9 +127,11 @@ def run(
             if terminated:
                 sys.exit(128 + signal.SIGTERM)
             if start["step"] is None:
-                start["step"] = state.step
+                start["step"], start["wall"] = state.step, time.perf_counter()
+                progress.update(task, completed=state.t, step=state.step, note="")
             if state.step % 20 == 0:
-                rate = (state.step - start["step"]) / max(time.perf_counter() - wall0, 1e-9)
+                elapsed = time.perf_counter() - start["wall"]
+                rate = (state.step - start["step"]) / max(elapsed, 1e-9)
                 progress.update(task, completed=state.t, step=state.step, step_rate=rate)
 
         try:

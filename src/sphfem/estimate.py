@@ -50,7 +50,7 @@ class Estimate:
             out.append(
                 f"wall time about {_duration(lo)} to {_duration(hi)} "
                 f"(at {RATE_RANGE[1] / 1e6:.2g} to {RATE_RANGE[0] / 1e6:.2g} million "
-                "particle-steps/s)"
+                "particle-steps/s), and on a machine's first run 1-2 minutes compiling"
             )
         return out
 
