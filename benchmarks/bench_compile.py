@@ -72,7 +72,9 @@ def measured(case_file, settings, threads, cache):
     cmd = [sys.executable, __file__, "--child", str(case_file), "--threads", str(threads)]
     cmd += [a for s in settings for a in ("--set", s)]
     t0 = time.perf_counter()
-    done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"the run failed (exit {done.returncode}):\n{done.stderr[-4000:]}")
     figures = json.loads(done.stdout.strip().splitlines()[-1])
     figures["process"] = time.perf_counter() - t0
     return figures

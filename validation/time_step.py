@@ -28,8 +28,13 @@ stepping's runs there (dual_E1e7, dual_E1e9, paper_dual) are
 
 (1e9 likewise; paper_dual without the spacing and the modulus, with 2 threads, and
 paper_dual_2 the same again on the pair loop that inlines its batch once), each set
-beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25). The paper's resolution
-across the moduli: dual_paper_E1e+11 and dual_paper_E1e+06 are the runs of
+beside its single-step run (scheme.cfl-0.25__..., paper_cfl0.25). paper_cfl0.25_2 is
+paper_cfl0.25 again on that loop, its rates at round-off from the first's:
+
+    sphfem run examples/headline_baffle.toml --out paper_cfl0.25_2 --threads 2
+
+The paper's resolution across the moduli: dual_paper_E1e+11 and dual_paper_E1e+06 are
+the runs of
 
     sphfem study --out STUDY --moduli 1e11,1e6 --workers 2 --threads 1 \
         --set 'scheme.time_stepping="dual"'

@@ -15,7 +15,7 @@ from rich.progress import BarColumn, Progress, ProgressColumn, TextColumn, TimeR
 from rich.text import Text
 
 from sphfem.case import CaseError, load_case
-from sphfem.estimate import check_fits, machine_memory
+from sphfem.estimate import FIRST_RUN_COMPILING, check_fits, machine_memory
 from sphfem.output.rundir import RunFolderError, check_folder
 from sphfem.output.runner import DiskFull
 from sphfem.simulation import Simulation, SimulationUnstable
@@ -30,7 +30,7 @@ console = Console(stderr=True)
 
 class StepRate(ProgressColumn):
     """Steps per wall second since the first step ended: the first compiles the loops
-    on a machine's first run (1-2 minutes, docs/performance.md), which would bias it."""
+    on a machine's first run (estimate.FIRST_RUN_COMPILING), which would bias it."""
 
     def render(self, task):
         rate = task.fields.get("step_rate", 0.0)
@@ -114,7 +114,7 @@ def run(
         # the first step compiles the loops where Numba's cache does not hold them yet
         task = progress.add_task(
             "run", total=case.end_time, step=0, step_rate=0.0,
-            note="first step: compiling, on a machine's first run 1-2 minutes",
+            note=f"first step: compiling, on a machine's first run {FIRST_RUN_COMPILING}",
         )  # fmt: skip
         start = {"step": None, "wall": None}
         # a polite kill (a cluster's preemption, `kill`) stops the run at the end of its

@@ -26,6 +26,10 @@ STEP_FRACTION = 0.88
 # case measured 0.6e6-1.2e6 per second with 1-2 threads on a 2.0 GHz Xeon and 2e6-3.4e6
 # on a faster 2-core machine (docs/performance.md).
 RATE_RANGE = (0.6e6, 3.4e6)
+# What a machine's first run spends compiling the loops before its first step, which
+# later runs load from Numba's cache: 93-128 s for the paper's case on a 2.0 GHz EPYC
+# (benchmarks/bench_compile.py, docs/performance.md)
+FIRST_RUN_COMPILING = "1-2 minutes"
 
 
 @dataclass(frozen=True)
@@ -50,7 +54,7 @@ class Estimate:
             out.append(
                 f"wall time about {_duration(lo)} to {_duration(hi)} "
                 f"(at {RATE_RANGE[1] / 1e6:.2g} to {RATE_RANGE[0] / 1e6:.2g} million "
-                "particle-steps/s), and on a machine's first run 1-2 minutes compiling"
+                f"particle-steps/s), and on a machine's first run {FIRST_RUN_COMPILING} compiling"
             )
         return out
 
