@@ -114,7 +114,11 @@ def frozen_pairs(scheme, f, blocking, buffers: PairBuffers | None = None):
     return rates, frozen(f, grid, record)
 
 
-ACOUSTIC_SUMS = 5  # drho, acc x, y, XSPH x, y
+# A particle's acoustic sums, one row of 8 doubles, a cache line (drho, acc x, y, XSPH x, y;
+# three unused), and what its pairs read of it, in another (rather than rows of 5 and six
+# arrays: the loop took 0.86-0.94 of the time, the rates bit for bit the same)
+ACOUSTIC_SUMS = 8
+A_U, A_W, A_MASS, A_RHO, A_P_RHO2, A_SOUND, A_VOL, A_DYN = range(8)
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -123,12 +127,17 @@ def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rh
                     xsph_eps, delta_coef, acc, drho, xsph, groups):  # fmt: skip
     n = pos.shape[0]
     sums = np.empty((n, ACOUSTIC_SUMS))
-    p_rho2 = np.empty(n)
-    vol = np.empty(n)
+    rec = np.empty((n, 8))
     for k in prange(n):
         sums[k, :] = 0.0
-        p_rho2[k] = pres[k] / (rho[k] * rho[k])
-        vol[k] = mass[k] / rho[k]
+        rec[k, A_U] = vel[k, 0]
+        rec[k, A_W] = vel[k, 1]
+        rec[k, A_MASS] = mass[k]
+        rec[k, A_RHO] = rho[k]
+        rec[k, A_P_RHO2] = pres[k] / (rho[k] * rho[k])
+        rec[k, A_SOUND] = sound[k]
+        rec[k, A_VOL] = mass[k] / rho[k]
+        rec[k, A_DYN] = dyn[k]
     diffusing = delta_coef > 0.0
     for phase in range(2):
         runs = band_groups(cell_start, nx, ny, width, phase, groups)
@@ -138,28 +147,31 @@ def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rh
                 bx1 = min(bx0 + width, nx) - 1
                 for cy in range(ny):
                     for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
-                        ui, wi, mi, rhoi, ci = vel[k, 0], vel[k, 1], mass[k], rho[k], sound[k]
-                        pk, di, vi = p_rho2[k], dyn[k], vol[k]
+                        ui, wi, mi, rhoi = rec[k, A_U], rec[k, A_W], rec[k, A_MASS], rec[k, A_RHO]
+                        pk, ci = rec[k, A_P_RHO2], rec[k, A_SOUND]
+                        di, vi = rec[k, A_DYN], rec[k, A_VOL]
                         dr = ax = ay = sx = sy = 0.0
                         for q in range(pairs_start[k], pairs_end[k]):
                             j = other[q]
                             dx, dy, r2 = geometry[q, GX], geometry[q, GY], geometry[q, GR2]
                             fr, w = geometry[q, GF], geometry[q, GW]
-                            du, dw = ui - vel[j, 0], wi - vel[j, 1]
+                            du, dw = ui - rec[j, A_U], wi - rec[j, A_W]
+                            mj, pj = rec[j, A_MASS], rec[j, A_P_RHO2]
                             vdotr = du * dx + dw * dy
-                            inv_rhobar = 2.0 / (rhoi + rho[j])
-                            cbar = 0.5 * (ci + sound[j])
+                            inv_rhobar = 2.0 / (rhoi + rec[j, A_RHO])
+                            cbar = 0.5 * (ci + rec[j, A_SOUND])
                             visc = artificial_viscosity(
                                 vdotr, r2, h, eta2h2, alpha, beta, cbar, inv_rhobar
                             )
-                            coef_i = momentum(mass[j], pk, p_rho2[j], visc, fr)
-                            coef_j = momentum(mi, p_rho2[j], pk, visc, fr)
-                            drho_i = continuity(mass[j], vdotr, fr)
+                            coef_i = momentum(mj, pk, pj, visc, fr)
+                            coef_j = momentum(mi, pj, pk, visc, fr)
+                            drho_i = continuity(mj, vdotr, fr)
                             drho_j = continuity(mi, vdotr, fr)
                             if diffusing:
-                                drho_i += density_diffusion(delta_coef, di, dyn[j], fr, vol[j])
-                                drho_j += density_diffusion(delta_coef, dyn[j], di, fr, vi)
-                            si = xsph_weight(mass[j], inv_rhobar, w)
+                                dj = rec[j, A_DYN]
+                                drho_i += density_diffusion(delta_coef, di, dj, fr, rec[j, A_VOL])
+                                drho_j += density_diffusion(delta_coef, dj, di, fr, vi)
+                            si = xsph_weight(mj, inv_rhobar, w)
                             sj = xsph_weight(mi, inv_rhobar, w)
                             dr += drho_i
                             ax += coef_i * dx
