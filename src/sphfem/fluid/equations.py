@@ -159,6 +159,23 @@ GEOMETRY = 5
 # A particle's record, one row of RECORD a particle, as its neighbours read it
 R_U, R_W, R_MASS, R_RHO, R_P_RHO2, R_SOUND, R_VOL, R_DIVR = range(8)
 RECORD = 8
+
+
+@njit(cache=True, inline="always")
+def write_record(rec, k, vel, mass, rho, pres, sound, last):
+    """Particle k's row of `rec` (R_U ... R_VOL), with the quotients P / rho^2 and m / rho
+    taken once a particle, and `last` in its last place (the pair loop's div r at the
+    last step; dual time stepping's acoustic loop keeps delta-SPH's dyn there)."""
+    rec[k, R_U] = vel[k, 0]
+    rec[k, R_W] = vel[k, 1]
+    rec[k, R_MASS] = mass[k]
+    rec[k, R_RHO] = rho[k]
+    rec[k, R_P_RHO2] = pres[k] / (rho[k] * rho[k])
+    rec[k, R_SOUND] = sound[k]
+    rec[k, R_VOL] = mass[k] / rho[k]
+    rec[k, R_DIVR] = last
+
+
 # The widest band of columns of cells the pair loop's threads take (see pair_rates_of)
 MAX_BAND = 16
 # A particle's sums, one row of SUMS a particle: drho, acc, XSPH, grad C, the shifting,
@@ -436,14 +453,7 @@ def pair_rates_of(kernel, shifting, diffusing, recording=False):
             sums[k, :] = 0.0
             x_lo = min(x_lo, pos[k, 0])
             x_hi = max(x_hi, pos[k, 0])
-            rec[k, R_U] = vel[k, 0]
-            rec[k, R_W] = vel[k, 1]
-            rec[k, R_MASS] = mass[k]
-            rec[k, R_RHO] = rho[k]
-            rec[k, R_P_RHO2] = pres[k] / (rho[k] * rho[k])
-            rec[k, R_SOUND] = sound[k]
-            rec[k, R_VOL] = mass[k] / rho[k]
-            rec[k, R_DIVR] = divr_prev[k]
+            write_record(rec, k, vel, mass, rho, pres, sound, divr_prev[k])
         # bands of at least 2 reach columns; wider where the water spans many (32 bands
         # across it, up to MAX_BAND columns), so that a band's rows are long enough for the
         # memory's prefetch: with 4 columns, 10^6 particles of the dam break cost 358 ns

@@ -21,7 +21,26 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from sphfem.fluid.equations import GEOMETRY, GF, GR2, GW, GX, GY, band_groups, band_width
+from sphfem.fluid.equations import (
+    GEOMETRY,
+    GF,
+    GR2,
+    GW,
+    GX,
+    GY,
+    R_DIVR,
+    R_MASS,
+    R_P_RHO2,
+    R_RHO,
+    R_SOUND,
+    R_U,
+    R_VOL,
+    R_W,
+    RECORD,
+    band_groups,
+    band_width,
+    write_record,
+)
 from sphfem.fluid.neighbours import cell_of, stencil
 from sphfem.fluid.pair_terms import (
     artificial_viscosity,
@@ -115,10 +134,11 @@ def frozen_pairs(scheme, f, blocking, buffers: PairBuffers | None = None):
 
 
 # A particle's acoustic sums, one row of 8 doubles, a cache line (drho, acc x, y, XSPH x, y;
-# three unused), and what its pairs read of it, in another (rather than rows of 5 and six
-# arrays: the loop took 0.86-0.94 of the time, the rates bit for bit the same)
+# three unused), and what its pairs read of it in another, the pair loop's record
+# (equations.write_record) with delta-SPH's dyn last, rather than rows of 5 and six
+# arrays: the loop took 0.86-0.94 of the time, the rates bit for bit the same
 ACOUSTIC_SUMS = 8
-A_U, A_W, A_MASS, A_RHO, A_P_RHO2, A_SOUND, A_VOL, A_DYN = range(8)
+R_DYN = R_DIVR  # the record's last place: the pair loop's div r, this loop's dyn
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -127,17 +147,10 @@ def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rh
                     xsph_eps, delta_coef, acc, drho, xsph, groups):  # fmt: skip
     n = pos.shape[0]
     sums = np.empty((n, ACOUSTIC_SUMS))
-    rec = np.empty((n, 8))
+    rec = np.empty((n, RECORD))
     for k in prange(n):
         sums[k, :] = 0.0
-        rec[k, A_U] = vel[k, 0]
-        rec[k, A_W] = vel[k, 1]
-        rec[k, A_MASS] = mass[k]
-        rec[k, A_RHO] = rho[k]
-        rec[k, A_P_RHO2] = pres[k] / (rho[k] * rho[k])
-        rec[k, A_SOUND] = sound[k]
-        rec[k, A_VOL] = mass[k] / rho[k]
-        rec[k, A_DYN] = dyn[k]
+        write_record(rec, k, vel, mass, rho, pres, sound, dyn[k])
     diffusing = delta_coef > 0.0
     for phase in range(2):
         runs = band_groups(cell_start, nx, ny, width, phase, groups)
@@ -147,19 +160,19 @@ def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rh
                 bx1 = min(bx0 + width, nx) - 1
                 for cy in range(ny):
                     for k in range(cell_start[cy * nx + bx0], cell_start[cy * nx + bx1 + 1]):
-                        ui, wi, mi, rhoi = rec[k, A_U], rec[k, A_W], rec[k, A_MASS], rec[k, A_RHO]
-                        pk, ci = rec[k, A_P_RHO2], rec[k, A_SOUND]
-                        di, vi = rec[k, A_DYN], rec[k, A_VOL]
+                        ui, wi, mi, rhoi = rec[k, R_U], rec[k, R_W], rec[k, R_MASS], rec[k, R_RHO]
+                        pk, ci = rec[k, R_P_RHO2], rec[k, R_SOUND]
+                        di, vi = rec[k, R_DYN], rec[k, R_VOL]
                         dr = ax = ay = sx = sy = 0.0
                         for q in range(pairs_start[k], pairs_end[k]):
                             j = other[q]
                             dx, dy, r2 = geometry[q, GX], geometry[q, GY], geometry[q, GR2]
                             fr, w = geometry[q, GF], geometry[q, GW]
-                            du, dw = ui - rec[j, A_U], wi - rec[j, A_W]
-                            mj, pj = rec[j, A_MASS], rec[j, A_P_RHO2]
+                            du, dw = ui - rec[j, R_U], wi - rec[j, R_W]
+                            mj, pj = rec[j, R_MASS], rec[j, R_P_RHO2]
                             vdotr = du * dx + dw * dy
-                            inv_rhobar = 2.0 / (rhoi + rec[j, A_RHO])
-                            cbar = 0.5 * (ci + rec[j, A_SOUND])
+                            inv_rhobar = 2.0 / (rhoi + rec[j, R_RHO])
+                            cbar = 0.5 * (ci + rec[j, R_SOUND])
                             visc = artificial_viscosity(
                                 vdotr, r2, h, eta2h2, alpha, beta, cbar, inv_rhobar
                             )
@@ -168,8 +181,8 @@ def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rh
                             drho_i = continuity(mj, vdotr, fr)
                             drho_j = continuity(mi, vdotr, fr)
                             if diffusing:
-                                dj = rec[j, A_DYN]
-                                drho_i += density_diffusion(delta_coef, di, dj, fr, rec[j, A_VOL])
+                                dj = rec[j, R_DYN]
+                                drho_i += density_diffusion(delta_coef, di, dj, fr, rec[j, R_VOL])
                                 drho_j += density_diffusion(delta_coef, dj, di, fr, vi)
                             si = xsph_weight(mj, inv_rhobar, w)
                             sj = xsph_weight(mi, inv_rhobar, w)
