@@ -27,7 +27,7 @@ STEP_FRACTION = 0.88
 # on a faster 2-core machine (docs/performance.md).
 RATE_RANGE = (0.6e6, 3.4e6)
 # What a machine's first run spends compiling the loops before its first step, which
-# later runs load from Numba's cache: 93-128 s for the paper's case on a 2.0 GHz EPYC
+# later runs load from Numba's cache: 93-114 s for the paper's case on a 2.0 GHz EPYC
 # (benchmarks/bench_compile.py, docs/performance.md)
 FIRST_RUN_COMPILING = "1-2 minutes"
 
