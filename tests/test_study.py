@@ -11,6 +11,7 @@ from sphfem.cli import app
 from sphfem.output.series import read_series
 
 MODULI = "1e9,2e6"
+A, B = "E1e+09_dx3mm", "E2e+06_dx3mm"  # the runs' folders: dx off the paper's
 SHORT = ["--preset", "coarse", "--moduli", MODULI, "--end", "0.15", "--quiet"]
 
 
@@ -29,17 +30,17 @@ def local(tmp_path_factory):
 
 def test_the_coarse_study_runs_each_modulus(local):
     rows = rows_of(local)
-    assert list(rows) == ["E1e+09", "E2e+06"]
+    assert list(rows) == [A, B]
     assert all(r["state"] == "finished" and float(r["t_end"]) == 0.15 for r in rows.values())
-    for name, young in (("E1e+09", 1e9), ("E2e+06", 2e6)):
+    for name, young in ((A, 1e9), (B, 2e6)):
         case = (local / "runs" / name / "case.toml").read_text()
         assert f"young = {young}" in case and "spacing = 0.003" in case
         assert json.loads((local / "runs" / name / "summary.json").read_text())["state"] == (
             "finished"
         )
     tips = {n: float(r["max_abs_baffle_ux_tip_mm"]) for n, r in rows.items()}
-    assert tips["E2e+06"] > 10 * tips["E1e+09"]  # the soft baffle moves with the water
-    series = read_series(local / "runs" / "E2e+06")
+    assert tips[B] > 10 * tips[A]  # the soft baffle moves with the water
+    series = read_series(local / "runs" / B)
     assert sum(c.startswith("eta_profile_") for c in series) == 61  # the surface's profile
 
 
@@ -77,8 +78,8 @@ def test_the_study_on_a_dask_cluster_gives_the_same_runs(local, tmp_path):
             app, ["study", "--out", str(out), "--scheduler", cluster.scheduler_address, *SHORT]
         )
         assert res.exit_code == 0, res.output
-    assert list(rows_of(out)) == ["E1e+09", "E2e+06"]
-    for name in ("E1e+09", "E2e+06"):  # deterministic: the same bits as the local pool's
+    assert list(rows_of(out)) == [A, B]
+    for name in (A, B):  # deterministic: the same bits as the local pool's
         a = (local / "runs" / name / "series.csv").read_text()
         assert (out / "runs" / name / "series.csv").read_text() == a
 

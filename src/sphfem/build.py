@@ -4,6 +4,7 @@ coupling. The physics modules never read the case schema; this module does.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -99,6 +100,29 @@ def initial_state(case: Case) -> FluidState:
         ids=np.arange(n, dtype=np.int64),
         divr=np.full(n, 2.0),  # as the full kernel's: the first step tests each itself
     )
+
+
+def perturbed_start(case: Case, state: FluidState, motion: TankMotion) -> FluidState:
+    """The state as [initial] asks: each particle moved by up to `perturbation` dx along
+    x and y (uniform, from `seed`: an ensemble's member), and, for water at rest on the
+    ground, the velocity it has in the tank's frame while the tank already moves:
+    u = -R^T v_tank - omega z x (r - pivot). Applied after the water is cleared of the
+    solids, so that a member keeps the same particles."""
+    init = case.initial
+    n = len(state.mass)
+    if not n or (init.perturbation == 0.0 and init.water == "at_rest_in_tank"):
+        return state
+    pos, vel = state.pos.copy(), state.vel.copy()
+    if init.perturbation > 0.0:
+        rng = np.random.default_rng(init.seed)
+        pos += rng.uniform(-1.0, 1.0, size=(n, 2)) * init.perturbation * case.resolution.spacing
+    if init.water == "at_rest_on_ground":
+        k = motion.kinematics(0.0)
+        c, s = math.cos(k.theta), math.sin(k.theta)
+        px, py = motion.pivot
+        vel[:, 0] -= c * k.vx + s * k.vy - k.omega * (pos[:, 1] - py)
+        vel[:, 1] -= -s * k.vx + c * k.vy + k.omega * (pos[:, 0] - px)
+    return replace(state, pos=pos, vel=vel)
 
 
 def clear_of(body, pos, gap):

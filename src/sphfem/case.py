@@ -219,6 +219,28 @@ class Probes(Strict):
         return {**self.surface, **profile}
 
 
+class Initial(Strict):
+    """The water's state at t = 0 (docs/method.md, the start)."""
+
+    water: Literal["at_rest_in_tank", "at_rest_on_ground"] = Field(
+        "at_rest_in_tank",
+        description="at_rest_in_tank: the water moves with the tank at t = 0; "
+        "at_rest_on_ground: it stands still while the tank already moves (in the tank's "
+        "frame it starts with minus the tank's velocity), as in a code that moves its walls "
+        "through still water; the same where the tank starts at rest (a ramped motion)",
+    )
+    perturbation: Annotated[float, Field(ge=0.0, le=0.01)] = Field(
+        0.0,
+        description="each particle's start moved by up to this many spacings dx along x "
+        "and y, uniformly at random (0: the lattice itself); 1e-6 makes an ensemble's "
+        "member: a change far below anything physical that a near-resonant flow still "
+        "amplifies (`sphfem study --members`)",
+    )
+    seed: Annotated[int, Field(ge=0)] = Field(
+        0, description="the perturbation's random seed: one member of an ensemble a seed"
+    )
+
+
 class Output(Strict):
     """What a run writes into its folder, and how often."""
 
@@ -376,6 +398,7 @@ class Case(Strict):
     motion: Motion = Field(Motion(), description="the tank's motion")
     probes: Probes = Field(Probes(), description="pressures and free-surface heights to record")
     output: Output = Field(Output(), description="what a run writes, and how often")
+    initial: Initial = Field(Initial(), description="the water's state at t = 0")
 
     @model_validator(mode="after")
     def _geometry(self):

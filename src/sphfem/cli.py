@@ -254,6 +254,14 @@ def study(
             "and dx = 2 mm, each alone at E = 1e7 Pa, dx = 3 mm (OUT/sensitivity)"
         ),
     ] = False,
+    members: Annotated[
+        int,
+        typer.Option(
+            help="runs a modulus: an ensemble, member k > 0 with its particles' start moved "
+            "by up to 1e-6 dx from seed k (OUT/runs/E<E>_m<k>)",
+            min=1,
+        ),
+    ] = 1,
     quiet: Annotated[bool, typer.Option(help="no progress table")] = False,
     settings: Annotated[list[str] | None, typer.Option("--set", help=SETTING_HELP)] = None,
 ):
@@ -279,13 +287,13 @@ def study(
         console.print(f"[red]error:[/red] --preset {preset!r}: allowed {', '.join(PRESETS)}")
         raise typer.Exit(2)
     dx = spacing or PRESETS[preset]
-    todo = study_variants(values)
+    todo = study_variants(values, dx, members)
     rows, more = [], []
     try:
         if todo:
             with _progress_table(out / "runs", todo, quiet) as (report, tick):
                 rows = run_study(out, values, dx, end, workers, threads, scheduler,
-                                 settings or [], report, tick)  # fmt: skip
+                                 settings or [], report, tick, members=members)  # fmt: skip
         if sensitivity:
             with _progress_table(out / "sensitivity", sensitivity_variants(), quiet) as (
                 report,

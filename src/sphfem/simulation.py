@@ -30,6 +30,7 @@ from sphfem.build import (
     fluid_stepper_from_case,
     initial_state,
     motion_from_case,
+    perturbed_start,
     solids_from_case,
     water_clear_of_solids,
 )
@@ -118,7 +119,8 @@ class Simulation:
         self.motion = motion_from_case(case)
         self.fluid = fluid_stepper_from_case(case, self.motion)
         self.solids = solids_from_case(case, self.motion)
-        self.state = water_clear_of_solids(case, initial_state(case), self.solids)
+        water = water_clear_of_solids(case, initial_state(case), self.solids)
+        self.state = perturbed_start(case, water, self.motion)
         self.coupling = coupling_from_case(case, self.solids)
         self.pressure_points = np.array(list(case.probes.pressure.values()), dtype=float).reshape(
             -1, 2

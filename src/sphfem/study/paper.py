@@ -4,6 +4,7 @@ coarse preset. Above the loop: it uses the sweep, which uses only what a user's 
 could.
 """
 
+import math
 from pathlib import Path
 
 from sphfem.examples import examples_folder
@@ -41,8 +42,25 @@ def paper_case() -> Path:
     return examples_folder() / "headline_baffle.toml"
 
 
-def run_name(young: float) -> str:
-    return f"E{young:.0e}"
+# An ensemble's member k > 0 moves each particle's start by up to this many dx, from
+# seed k (case [initial]); member 0 is the lattice itself. Far below anything physical:
+# its effect on a run is of the order of a change of thread count (docs/study/report.md)
+MEMBER_PERTURBATION = 1e-6
+
+
+def run_name(young: float, spacing: float = PRESETS["paper"], member: int = 0) -> str:
+    """E<E>, then _dx<dx>mm off the paper's spacing and _m<k> for member k > 0."""
+    name = f"E{young:.0e}"
+    if not math.isclose(spacing, PRESETS["paper"], rel_tol=1e-9):
+        name += f"_dx{1e3 * spacing:g}mm"
+    return name + (f"_m{member}" if member else "")
+
+
+def member_settings(member: int) -> tuple[str, ...]:
+    """The settings that make member k of an ensemble (none for member 0)."""
+    if member == 0:
+        return ()
+    return (f"initial.perturbation={MEMBER_PERTURBATION:g}", f"initial.seed={member}")
 
 
 def study_settings(spacing: float, end_time: float, extra=()) -> list[str]:
@@ -55,8 +73,13 @@ def study_settings(spacing: float, end_time: float, extra=()) -> list[str]:
     ]
 
 
-def study_variants(moduli) -> list[Variant]:
-    return [Variant((f"{YOUNG}={e:g}",), label=run_name(e)) for e in moduli]
+def study_variants(moduli, spacing: float = PRESETS["paper"], members: int = 1) -> list[Variant]:
+    """One variant a modulus and member, the members of a modulus together."""
+    return [
+        Variant((f"{YOUNG}={e:g}", *member_settings(k)), label=run_name(e, spacing, k))
+        for e in moduli
+        for k in range(members)
+    ]
 
 
 def sensitivity_variants() -> list[Variant]:
@@ -91,11 +114,13 @@ def run_study(
     report=None,
     tick=None,
     case_file=None,
+    members=1,
 ):
-    """Run (or read back, or resume) every modulus into OUT/runs/E<E>; the rows of
-    OUT/runs/sweep.csv. Every run's case is checked before the first starts."""
+    """Run (or read back, or resume) every modulus, `members` times each, into
+    OUT/runs/<run_name>; the rows of OUT/runs/sweep.csv. Every run's case is checked
+    before the first starts."""
     case_file = Path(case_file) if case_file else paper_case()
-    todo = study_variants(moduli)
+    todo = study_variants(moduli, spacing, members)
     common = study_settings(spacing, end_time, settings)
     check_variants(case_file, todo, common)
     return run_variants(
