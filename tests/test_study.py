@@ -4,6 +4,7 @@ through the command line, on the local process pool and on a local Dask cluster.
 import csv
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -48,17 +49,24 @@ def test_the_study_writes_its_summary_figures_and_report_and_remakes_them(local)
     with open(local / "summary.csv", encoding="utf-8") as fh:
         summary = list(csv.DictReader(fh))
     assert [float(r["young"]) for r in summary] == [1e9, 2e6]
-    assert all(r["finished"] == "True" and float(r["spacing"]) == 0.003 for r in summary)
+    assert all(r["members"] == "1" and r["finished"] == "1" for r in summary)
+    assert all(float(r["spacing"]) == 0.003 for r in summary)
     assert float(summary[1]["max_tip_mm"]) > float(summary[0]["max_tip_mm"])
-    assert all(0.0 <= float(r["phase_deg"]) < 360.0 for r in summary)
+    # one member: its mean, smallest and largest are its own value
+    for c in ("max_tip_mm", "startup_tip_mm", "steady_tip_mm"):
+        assert all(r[c] == r[f"{c}_lo"] == r[f"{c}_hi"] for r in summary)
+    # 0.15 s is not one whole cycle of 2.4 Hz: the start-up peak is the largest of the run
+    assert all(r["startup_tip_mm"] == r["max_tip_mm"] for r in summary)
+    assert all(r["steady_tip_mm"] == "nan" for r in summary)
     figures = {p.name for p in (local / "figures").iterdir()}
     for name in ("fig2_ground_motion", "fig3_tip_displacement", "fig4_max_tip",
                  "fig5_normalised", "fig6_free_surface", "snapshots"):  # fmt: skip
         assert {f"{name}.png", f"{name}.pdf"} <= figures, name
     assert "animation_E2e+06.gif" in figures
     report = (local / "report.md").read_text()
-    assert "| 27 mm at E = 0.01 GPa | not run |" in report  # not among the two moduli
-    assert "| E ≥ 1 GPa: tip below 1 mm | up to " in report
+    assert "| 27 mm at E = 0.01 GPa | | not run | |" in report  # not among the two moduli
+    for measure in ("largest of the run", "start-up peak", "steady amplitude"):
+        assert f"| E ≥ 1 GPa: tip below 1 mm | {measure} | up to " in report
     assert "figures/fig4_max_tip.png" in report
     stamps = {p: p.stat().st_mtime_ns for p in (local / "runs").glob("*/series.h5")}
     (local / "report.md").unlink()
@@ -108,3 +116,39 @@ def test_the_sensitivity_set_runs_each_change_alone_and_reports_it(tmp_path):
     for name in ("dx_2mm", "base", "lid_0.2m", "steel", "damping", "depth_79mm"):
         assert f"| {name} | " in report
     assert "| 3 | " in report and "| 2 | " in report  # the resolution's rows
+
+
+def test_members_same_seed_same_series_other_seed_other_series(tmp_path):
+    """`--members 3` at E = 1e8 for 0.1 s: member 0 the lattice, members 1 and 2 each
+    particle moved by up to 1e-6 dx from their seeds; run again into another folder,
+    member 1 gives its series bit for bit; the members differ from each other, from the
+    first rows on by about the perturbation's size (1e-6 dx is 3 nm), by 0.1 s by about
+    2 % of the tip's motion (docs/study/report.md: as a change of thread count)."""
+    args = ["--preset", "coarse", "--moduli", "1e8", "--members", "3", "--end", "0.1",
+            "--quiet", "--workers", "2"]  # fmt: skip
+    res = CliRunner().invoke(app, ["study", "--out", str(tmp_path / "a"), *args])
+    assert res.exit_code == 0, res.output
+    names = ["E1e+08_dx3mm", "E1e+08_dx3mm_m1", "E1e+08_dx3mm_m2"]
+    assert list(rows_of(tmp_path / "a")) == names
+    cases = [(tmp_path / "a" / "runs" / n / "case.toml").read_text() for n in names]
+    assert "perturbation = 0.0" in cases[0]
+    assert "perturbation = 1e-06" in cases[1] and "seed = 1" in cases[1]
+    assert "seed = 2" in cases[2]
+    again = ["--preset", "coarse", "--moduli", "1e8", "--members", "2", "--end", "0.1", "--quiet"]
+    res = CliRunner().invoke(app, ["study", "--out", str(tmp_path / "b"), *again])
+    assert res.exit_code == 0, res.output
+    tip = {n: read_series(tmp_path / "a" / "runs" / n)["baffle_ux_tip"] for n in names}
+    same = read_series(tmp_path / "b" / "runs" / names[1])["baffle_ux_tip"]
+    assert np.array_equal(same, tip[names[1]])
+    assert not np.array_equal(tip[names[1]], tip[names[2]])
+    assert not np.array_equal(tip[names[0]], tip[names[1]])
+    scale = np.abs(tip[names[0]]).max()
+    assert scale > 1e-4  # the tip moves (0.1 mm and more at E = 1e8 in 0.1 s)
+    first = slice(0, 4)  # the rows to t = 0.015 s
+    assert np.abs(tip[names[1]] - tip[names[2]])[first].max() < 1e-9 * scale
+    with open(tmp_path / "a" / "summary.csv", encoding="utf-8") as fh:
+        (row,) = list(csv.DictReader(fh))
+    assert row["members"] == "3"
+    lo, mean, hi = (float(row[f"max_tip_mm{e}"]) for e in ("_lo", "", "_hi"))
+    assert lo <= mean <= hi and lo < hi
+    assert np.isclose(mean, np.mean([1e3 * np.abs(v).max() for v in tip.values()]))

@@ -27,17 +27,40 @@ PAPER = {
 }
 LINEAR_FROM = 1e7  # Pa: the paper's linear log-log regime is E >= 0.01 GPa
 PROFILE_MODULI = (1e7, 5e7, 2e6)  # the paper's Fig. 6
-SUMMARY_COLUMNS = (
-    "young",
-    "spacing",
-    "end_time",
-    "finished",
-    "max_tip_mm",
-    "t_max_tip",
-    "phase_deg",
-    "tip_frequency_hz",
-    "max_wall_pressure_pa",
+# The tip's measures (sphfem.study.measures) in each run's row: (column, the measure's
+# key, scale: 1e3 turns m into mm)
+TIP_MEASURES = (
+    ("max_tip_mm", "max", 1e3),
+    ("t_max_tip", "t_max", 1.0),
+    ("max_tip_phase_deg", "max_phase_deg", 1.0),
+    ("startup_tip_mm", "startup", 1e3),
+    ("t_startup_tip", "t_startup", 1.0),
+    ("steady_tip_mm", "steady", 1e3),
+    ("steady_tip_min_mm", "steady_min", 1e3),
+    ("steady_tip_max_mm", "steady_max", 1e3),
+    ("rms_tip_mm", "rms", 1e3),
+    ("filtered_max_tip_mm", "filtered_max", 1e3),
+    ("tip_frequency_hz", "frequency", 1.0),
+    ("tip_phase_deg", "phase_deg", 1.0),
+    ("peak_phase_deg", "peak_phase_deg", 1.0),
+    ("peak_phase_spread_deg", "peak_phase_spread_deg", 1.0),
+    ("ground_at_peak", "ground_at_peak", 1.0),
 )
+ANGLES = ("max_tip_phase_deg", "tip_phase_deg", "peak_phase_deg")  # averaged on the circle
+RUN_COLUMNS = (
+    "run", "young", "spacing", "end_time", "finished", "member", "perturbation_dx",
+    "alpha", "sound_speed", "nu_art_m2_s", *(c for c, _, _ in TIP_MEASURES),
+    "max_wall_pressure_pa",
+)  # fmt: skip
+# summary.csv: an ensemble a row (the members of one modulus at one dx), each measure's
+# mean over the members and its smallest and largest (<measure>_lo, <measure>_hi)
+ENSEMBLE_MEASURES = (*(c for c, _, _ in TIP_MEASURES if c != "peak_phase_spread_deg"),
+                     "max_wall_pressure_pa")  # fmt: skip
+SUMMARY_COLUMNS = (
+    "young", "spacing", "end_time", "members", "finished", "nu_art_m2_s",
+    *(f"{c}{end}" for c in ENSEMBLE_MEASURES for end in ("", "_lo", "_hi")),
+    "peak_phase_spread_deg",
+)  # fmt: skip
 
 
 @dataclass
@@ -50,6 +73,16 @@ class Run:
     @property
     def young(self) -> float:
         return self.case.solids[0].material.young
+
+    @property
+    def spacing(self) -> float:
+        return self.case.resolution.spacing
+
+    @property
+    def member(self) -> int:
+        """The ensemble's member: its perturbation's seed, 0 for the lattice itself."""
+        init = self.case.initial
+        return init.seed if init.perturbation > 0.0 else 0
 
     @property
     def finished(self) -> bool:
@@ -65,56 +98,114 @@ def load_run(f: Path) -> Run | None:
 
 
 def load_runs(folder) -> list[Run]:
-    """The runs with a summary under FOLDER/runs, stiffest first."""
+    """The runs with a summary under FOLDER/runs: finest dx first, then stiffest, then by
+    member."""
     runs = [r for f in sorted((Path(folder) / "runs").glob("E*")) if (r := load_run(f))]
-    runs.sort(key=lambda r: -r.young)
+    runs.sort(key=lambda r: (r.spacing, -r.young, r.member))
     return runs
+
+
+@dataclass
+class Ensemble:
+    """The members of one modulus at one dx."""
+
+    young: float
+    spacing: float
+    runs: list[Run]
+
+    @property
+    def first(self) -> Run:
+        """The member drawn in the figures of one run: the lowest seed."""
+        return self.runs[0]
+
+
+def ensembles(runs) -> list[Ensemble]:
+    """The runs grouped by (dx, E), in load_runs' order."""
+    groups: dict[tuple, list[Run]] = {}
+    for r in runs:
+        groups.setdefault((r.spacing, r.young), []).append(r)
+    return [Ensemble(e, dx, members) for (dx, e), members in groups.items()]
 
 
 def ground_frequency(case: Case) -> float:
     return case.motion.x.frequency
 
 
+def artificial_viscosity(case: Case) -> float:
+    """nu_art = alpha h c0 / 8 [m^2/s]: the kinematic viscosity that Monaghan's artificial
+    viscosity stands for in 2D (Monaghan 2005, section 4.2; METHOD.md)."""
+    return case.scheme.alpha * case.h * case.sound_speed / 8.0
+
+
 def summary_row(run: Run) -> dict:
-    """One row of summary.csv: the tip's largest |ux|, when, its phase to the ground
-    motion (x_g = A sin(2 pi f t): 0 deg at the start point moving forward, 180 deg at the
-    start point moving back), the tip's dominant frequency (the largest peak of its
-    spectrum, the mean removed) and the largest wall pressure of the probes on the walls."""
+    """One run's row of members.csv: its settings, nu_art and the tip's measures
+    (sphfem.study.measures, the steady window the last 6 cycles, the low-pass at 10 f),
+    and the largest pressure of the probes on the walls."""
+    from sphfem.study.measures import response_measures
+
     s, case = run.series, run.case
-    t, ux = s["t"], s["baffle_ux_tip"]
-    k = int(np.argmax(np.abs(ux)))
-    f_g = ground_frequency(case)
-    phase = math.degrees(2 * math.pi * f_g * t[k] + case.motion.x.phase) % 360.0
-    spectrum = np.abs(np.fft.rfft(ux - ux.mean()))
-    freqs = np.fft.rfftfreq(len(ux), d=float(np.median(np.diff(t))))
+    m = response_measures(s["t"], s["baffle_ux_tip"], s["x_tank"], ground_frequency(case))
     walls = [
         v for c, v in s.items() if c.startswith("p_") and ("left_wall" in c or "right_wall" in c)
     ]
-    return {
+    row = {
+        "run": run.folder.name,
         "young": run.young,
-        "spacing": case.resolution.spacing,
+        "spacing": run.spacing,
         "end_time": case.end_time,
         "finished": run.finished,
-        "max_tip_mm": 1e3 * float(abs(ux[k])),
-        "t_max_tip": float(t[k]),
-        "phase_deg": phase,
-        "tip_frequency_hz": float(freqs[1:][np.argmax(spectrum[1:])]) if len(ux) > 2 else 0.0,
-        "max_wall_pressure_pa": float(max(np.nanmax(v) for v in walls)) if walls else math.nan,
+        "member": run.member,
+        "perturbation_dx": case.initial.perturbation,
+        "alpha": case.scheme.alpha,
+        "sound_speed": case.sound_speed,
+        "nu_art_m2_s": artificial_viscosity(case),
     }
+    row |= {col: scale * m[key] for col, key, scale in TIP_MEASURES}
+    row["max_wall_pressure_pa"] = float(max(np.nanmax(v) for v in walls)) if walls else math.nan
+    return row
 
 
-def write_summary(rows, path: Path) -> None:
+def ensemble_row(rows: list[dict]) -> dict:
+    """One ensemble's row of summary.csv from its members' rows: each measure's mean
+    (angles on the circle) and its smallest and largest over the members; the largest
+    spread of the peaks' phase of any member."""
+    from sphfem.study.measures import circular_mean_deg
+
+    first = rows[0]
+    out = {k: first[k] for k in ("young", "spacing", "end_time", "nu_art_m2_s")}
+    out["members"] = len(rows)
+    out["finished"] = sum(bool(r["finished"]) for r in rows)
+    for c in ENSEMBLE_MEASURES:
+        v = np.array([r[c] for r in rows], dtype=float)
+        if c in ANGLES:  # the circular mean, the range as angles from it (it may pass 360)
+            mean = circular_mean_deg(v)
+            if c == "tip_phase_deg":  # in (-180, 180], as each member's
+                mean = 180.0 - (180.0 - mean) % 360.0
+            d = (v - mean + 180.0) % 360.0 - 180.0
+            lo, hi = mean + d.min(), mean + d.max()
+        else:
+            mean, lo, hi = float(np.mean(v)), float(np.min(v)), float(np.max(v))
+        out |= {c: mean, f"{c}_lo": float(lo), f"{c}_hi": float(hi)}
+    out["peak_phase_spread_deg"] = float(max(r["peak_phase_spread_deg"] for r in rows))
+    return out
+
+
+def _write_csv(rows, columns, path: Path) -> None:
     with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
+        w = csv.DictWriter(fh, fieldnames=columns)
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
 
 
-def fit_linear_regime(rows) -> tuple[float, float] | None:
-    """(slope, intercept) of log10 max_tip_mm against log10 E over E >= LINEAR_FROM."""
-    pts = [(math.log10(r["young"]), math.log10(r["max_tip_mm"])) for r in rows
-           if r["young"] >= LINEAR_FROM and r["max_tip_mm"] > 0]  # fmt: skip
+def write_summary(rows, path: Path) -> None:
+    _write_csv(rows, SUMMARY_COLUMNS, path)
+
+
+def fit_linear_regime(rows, key="max_tip_mm") -> tuple[float, float] | None:
+    """(slope, intercept) of log10 `key` against log10 E over E >= LINEAR_FROM."""
+    pts = [(math.log10(r["young"]), math.log10(r[key])) for r in rows
+           if r["young"] >= LINEAR_FROM and r[key] > 0]  # fmt: skip
     if len(pts) < 2:
         return None
     x, y = np.array(pts).T
@@ -146,12 +237,16 @@ def fig_ground_motion(run: Run, folder: Path) -> list[Path]:
     return _save(fig, folder, "fig2_ground_motion")
 
 
-def fig_tip_time(runs, folder: Path) -> list[Path]:
-    fig, axes = plt.subplots(len(runs), 1, figsize=(7, 1.6 * len(runs) + 0.8), sharex=True,
-                             squeeze=False)  # fmt: skip
-    for ax, run in zip(axes[:, 0], runs, strict=True):
-        ax.plot(run.series["t"], 1e3 * run.series["baffle_ux_tip"], lw=0.8)
-        ax.set_ylabel(f"E = {run.young:.0e}\nux [mm]", fontsize=8)
+def fig_tip_time(groups, folder: Path) -> list[Path]:
+    """Each modulus's tip against time: its first member, the others faint behind it."""
+    fig, axes = plt.subplots(len(groups), 1, figsize=(7, 1.6 * len(groups) + 0.8),
+                             sharex=True, squeeze=False)  # fmt: skip
+    for ax, ens in zip(axes[:, 0], groups, strict=True):
+        for run in ens.runs[1:]:
+            ax.plot(run.series["t"], 1e3 * run.series["baffle_ux_tip"], lw=0.5, color="0.7")
+        ax.plot(ens.first.series["t"], 1e3 * ens.first.series["baffle_ux_tip"], lw=0.8)
+        more = f", {len(ens.runs)} members" if len(ens.runs) > 1 else ""
+        ax.set_ylabel(f"E = {ens.young:.0e}{more}\nux [mm]", fontsize=7)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     axes[0, 0].set_title("Tip displacement (the paper's Fig. 3)")
@@ -159,25 +254,40 @@ def fig_tip_time(runs, folder: Path) -> list[Path]:
     return _save(fig, folder, "fig3_tip_displacement")
 
 
-def fig_max_tip(rows, fit, folder: Path) -> list[Path]:
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    e = np.array([r["young"] for r in rows])
-    m = np.array([r["max_tip_mm"] for r in rows])
-    ax.loglog(e, m, "o-", label="sphfem")
-    ax.loglog([1e7], [PAPER["at_1e7_mm"]], "s", color="k", label="paper: 27 mm at 0.01 GPa")
-    ax.axhline(PAPER["saturation_mm"], color="k", ls=":", lw=1, label="paper: saturation 36 mm")
+def fig_max_tip(summary, folder: Path) -> list[Path]:
+    """The start-up peak and the steady amplitude against E, each ensemble's mean with its
+    members' smallest and largest as bars, the largest of the run faint, at each dx; the
+    paper's three statements beside them."""
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    for j, dx in enumerate(sorted({r["spacing"] for r in summary})):
+        rows = sorted((r for r in summary if r["spacing"] == dx), key=lambda r: r["young"])
+        e = np.array([r["young"] for r in rows])
+        shift = 1.0 + 0.04 * j  # side by side at one modulus
+        for key, label, marker, color in (
+            ("startup_tip_mm", "start-up peak (first 2 cycles)", "o", "C0"),
+            ("steady_tip_mm", "steady amplitude (last 6 cycles)", "s", "C1"),
+        ):
+            v = np.array([r[key] for r in rows])
+            lo = v - np.array([r[f"{key}_lo"] for r in rows])
+            hi = np.array([r[f"{key}_hi"] for r in rows]) - v
+            n = max(r["members"] for r in rows)
+            ax.errorbar(e * shift, v, yerr=[lo, hi], fmt=marker + ("-" if j == 0 else "--"),
+                        color=color, ms=4, capsize=3, lw=1, alpha=1.0 if j == 0 else 0.6,
+                        label=f"{label}, dx = {1e3 * dx:g} mm, {n} member(s)")  # fmt: skip
+        ax.plot(e * shift, [r["max_tip_mm"] for r in rows], "x", color="0.5", ms=4,
+                label="largest of the run" if j == 0 else None)  # fmt: skip
+    ax.plot([1e7], [PAPER["at_1e7_mm"]], "D", color="k", ms=6, label="paper: 27 mm at 0.01 GPa")
+    ax.axhline(PAPER["saturation_mm"], color="k", ls=":", lw=1, label="paper: at most 36 mm")
     ax.axhline(PAPER["stiff_below_mm"], color="0.5", ls="--", lw=1,
                label="paper: below 1 mm for E >= 1 GPa")  # fmt: skip
-    if fit is not None:
-        slope, intercept = fit
-        xs = np.array([LINEAR_FROM, e.max()])
-        ax.loglog(xs, 10 ** (intercept + slope * np.log10(xs)), "--", color="C1",
-                  label=f"fit E >= {LINEAR_FROM:.0e}: slope {slope:.2f}")  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     ax.set_xlabel("E [Pa]")
-    ax.set_ylabel("largest |ux| of the tip [mm]")
-    ax.set_title("Largest tip displacement (the paper's Fig. 4)")
+    ax.set_ylabel("tip |ux| [mm]")
+    ax.set_title("Tip displacement against stiffness (the paper's Fig. 4);\n"
+                 "bars: the members' smallest and largest", fontsize=10)  # fmt: skip
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6)
     fig.tight_layout()
     return _save(fig, folder, "fig4_max_tip")
 
@@ -320,32 +430,61 @@ def animation(run: Run, folder: Path, fps: int = 10) -> Path | None:
     return path
 
 
-def comparison_lines(rows, fit) -> list[str]:
-    """Our numbers beside the paper's (a modulus not run: its row says so)."""
-    by_e = {r["young"]: r for r in rows}
-    stiff = [r for r in rows if r["young"] >= 1e9]
-    soft = [r for r in rows if r["young"] <= 1e7]
-    lines = ["| the paper | sphfem | difference |", "| --- | --- | --- |"]
-    if stiff:
-        worst = max(stiff, key=lambda r: r["max_tip_mm"])
-        side = "below" if worst["max_tip_mm"] < PAPER["stiff_below_mm"] else "above"
-        ours = f"up to {worst['max_tip_mm']:.2f} mm (E = {worst['young']:.0e})"
-        lines.append(f"| E ≥ 1 GPa: tip below 1 mm | {ours} | {side} 1 mm |")
-    else:
-        lines.append("| E ≥ 1 GPa: tip below 1 mm | no run with E ≥ 1 GPa | |")
-    if 1e7 in by_e:
-        m = by_e[1e7]["max_tip_mm"]
-        lines.append(f"| 27 mm at E = 0.01 GPa | {m:.1f} mm | {100 * (m / 27 - 1):+.0f} % |")
-    else:
-        lines.append("| 27 mm at E = 0.01 GPa | not run | |")
-    if soft:
-        m = max(r["max_tip_mm"] for r in soft)
-        lines.append(f"| saturation, at most 36 mm | at most {m:.1f} mm (E ≤ 1e7) | "
-                     f"{100 * (m / 36 - 1):+.0f} % |")  # fmt: skip
-    else:
-        lines.append("| saturation, at most 36 mm | no run with E ≤ 1e7 | |")
-    slope = f"slope {fit[0]:.2f} for E ≥ 1e7" if fit is not None else "fewer than two runs"
-    lines.append(f"| a linear log-log regime | {slope} | |")
+def _spread(r, key, digits=1) -> str:
+    """An ensemble's mean of `key` with its members' range: 34.7 (33.9-35.8)."""
+    v = f"{r[key]:.{digits}f}"
+    if r.get("members", 1) > 1:
+        v += f" ({r[f'{key}_lo']:.{digits}f}-{r[f'{key}_hi']:.{digits}f})"
+    return v
+
+
+def comparison_lines(summary) -> list[str]:
+    """Our numbers beside the paper's, at each dx, by three measures: the largest of the
+    run, the start-up peak, the steady amplitude (ensemble means, with the members'
+    range); a modulus not run: its row says so."""
+    measures = (("max_tip_mm", "largest of the run"), ("startup_tip_mm", "start-up peak"),
+                ("steady_tip_mm", "steady amplitude"))  # fmt: skip
+    lines = []
+    for dx in sorted({r["spacing"] for r in summary}):
+        rows = [r for r in summary if r["spacing"] == dx]
+        by_e = {r["young"]: r for r in rows}
+        n = max(r["members"] for r in rows)
+        lines += ["", f"At dx = {1e3 * dx:g} mm ({n} member(s) a modulus; in brackets the "
+                  "members' smallest and largest):", "",
+                  "| the paper | measure | sphfem [mm] | difference |",
+                  "| --- | --- | --- | --- |"]  # fmt: skip
+        stiff = [r for r in rows if r["young"] >= 1e9]
+        soft = [r for r in rows if r["young"] <= 1e7]
+        for key, name in measures:
+            if stiff:
+                worst = max(stiff, key=lambda r: r[key])
+                side = (
+                    "below"
+                    if worst[f"{key}_hi"] < PAPER["stiff_below_mm"]
+                    else ("above" if worst[f"{key}_lo"] > PAPER["stiff_below_mm"] else "across")
+                )
+                lines.append(f"| E ≥ 1 GPa: tip below 1 mm | {name} | up to "
+                             f"{_spread(worst, key, 2)} (E = {worst['young']:.0e}) | "
+                             f"{side} 1 mm |")  # fmt: skip
+            if 1e7 in by_e:
+                r = by_e[1e7]
+                lines.append(f"| 27 mm at E = 0.01 GPa | {name} | {_spread(r, key)} | "
+                             f"{100 * (r[key] / PAPER['at_1e7_mm'] - 1):+.0f} % |")  # fmt: skip
+            if soft:
+                top = max(soft, key=lambda r: r[key])
+                change = 100 * (top[key] / PAPER["saturation_mm"] - 1)
+                lines.append(f"| saturation, at most 36 mm | {name} | at most {_spread(top, key)}"
+                             f" (E = {top['young']:.0e}) | {change:+.0f} % |")  # fmt: skip
+        for key, name in measures:
+            fit = fit_linear_regime(rows, key)
+            slope = f"slope {fit[0]:.2f} for E ≥ 1e7" if fit is not None else "fewer than two runs"
+            lines.append(f"| a linear log-log regime | {name} | {slope} | |")
+        if not stiff:
+            lines.append("| E ≥ 1 GPa: tip below 1 mm | | no run with E ≥ 1 GPa | |")
+        if 1e7 not in by_e:
+            lines.append("| 27 mm at E = 0.01 GPa | | not run | |")
+        if not soft:
+            lines.append("| saturation, at most 36 mm | | no run with E ≤ 1e7 | |")
     return lines
 
 
@@ -353,7 +492,7 @@ def sensitivity_lines(folder: Path, runs) -> list[str]:
     """The sensitivity set's table (OUT/sensitivity), each run beside the base run of its
     dx, and the resolution's rows (3, 2 mm and the study's own run at its dx); no lines
     before any of its runs has ended."""
-    from sphfem.study.paper import SENSITIVITY, SENSITIVITY_YOUNG
+    from sphfem.study.paper import SENSITIVITY, SENSITIVITY_SPACING, SENSITIVITY_YOUNG
 
     done = {name: load_run(Path(folder) / "sensitivity" / name) for name, _, _ in SENSITIVITY}
     done = {k: summary_row(r) for k, r in done.items() if r is not None}
@@ -383,7 +522,8 @@ def sensitivity_lines(folder: Path, runs) -> list[str]:
             f"| {change} | {r['t_max_tip']:.3f} | {r['tip_frequency_hz']:.2f} | "
             f"{r['max_wall_pressure_pa']:.0f} |"
         )
-    study = [summary_row(r) for r in runs if r.young == SENSITIVITY_YOUNG]
+    study = [summary_row(r) for r in runs if r.young == SENSITIVITY_YOUNG and r.member == 0
+             and not math.isclose(r.spacing, SENSITIVITY_SPACING)]  # fmt: skip
     ladder = [done.get("base"), done.get("dx_2mm"), *study]
     ladder = sorted((r for r in ladder if r), key=lambda r: -r["spacing"])
     if len(ladder) > 1:
@@ -425,37 +565,60 @@ def study_figures(folder: Path) -> list[Path]:
 
 
 def study_lines(folder: Path, runs, animate) -> list[str]:
-    """The moduli's table and the comparison with the paper; makes the figures and
-    summary.csv on the way."""
+    """The ensembles' table and the comparison with the paper; makes the figures,
+    members.csv (a run a row) and summary.csv (an ensemble a row) on the way."""
     figures = folder / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     rows = [summary_row(r) for r in runs]
-    write_summary(rows, folder / "summary.csv")
-    fit = fit_linear_regime(rows)
-    fig_ground_motion(runs[0], figures)
-    fig_tip_time(runs, figures)
-    fig_max_tip(rows, fit, figures)
-    fig_normalised(runs, figures)
-    fig_profiles(runs, figures)
-    fig_snapshots(runs, figures)
-    chosen = [r for r in runs if r.young == animate] or runs[-1:]
+    _write_csv(rows, RUN_COLUMNS, folder / "members.csv")
+    groups = ensembles(runs)
+    by_run = {r["run"]: r for r in rows}
+    summary = [ensemble_row([by_run[r.folder.name] for r in g.runs]) for g in groups]
+    write_summary(summary, folder / "summary.csv")
+    finest = min(g.spacing for g in groups)
+    shown = [g for g in groups if g.spacing == finest]  # the single-run figures' moduli
+    firsts = [g.first for g in shown]
+    fig_ground_motion(firsts[0], figures)
+    fig_tip_time(shown, figures)
+    fig_max_tip(summary, figures)
+    fig_normalised(firsts, figures)
+    fig_profiles(firsts, figures)
+    fig_snapshots(firsts, figures)
+    chosen = [r for r in firsts if r.young == animate] or firsts[-1:]
     if animate is not None:
         animation(chosen[0], figures)
     dx = sorted({r["spacing"] for r in rows})
     lines = [
         f"Made by `sphfem report {folder}` from the runs in `{folder}/runs` "
         f"(dx = {', '.join(f'{1e3 * d:g} mm' for d in dx)}; "
-        f"{sum(r['finished'] for r in rows)} of {len(rows)} runs finished).",
+        f"{sum(r['finished'] for r in rows)} of {len(rows)} runs finished; a run a row in "
+        "`members.csv`, an ensemble a row in `summary.csv`).",
         "",
-        "| E [Pa] | dx [mm] | end [s] | finished | largest tip ux [mm] | at t [s] | phase [deg] "
-        "| tip frequency [Hz] | largest wall pressure [Pa] |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "Each modulus at each dx is an ensemble: its members are the same case with each "
+        "particle's start moved by up to 1e-6 dx (a seed a member; member 0 unmoved). A "
+        "value is the members' mean, in brackets their smallest and largest. The measures "
+        "of the tip's |ux| [mm]: the *start-up peak* is the largest in the first two "
+        "cycles of the forcing; the *steady amplitude* the median of the six last cycles' "
+        "peaks, *per-cycle peaks* the smallest and largest of those over the members; "
+        "*filtered* the largest after a zero-phase low-pass at 10 f, where single-sample "
+        "spikes fall away; the *phase* that of the tip's fundamental against the ground "
+        "displacement's (positive: the tip leads); *ground at peak* the ground's "
+        "displacement over its amplitude at the steady peaks, on the peak's side (0: "
+        "passing its start, -1: at the opposite extreme: the paper's Fig. 5 claim).",
+        "",
+        "| E [Pa] | dx [mm] | members | start-up peak | steady amplitude | per-cycle peaks "
+        "| largest | filtered largest | RMS | tip frequency [Hz] | phase [deg] "
+        "| ground at peak | finished |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for r in rows:
+    for r in summary:
         lines.append(
-            f"| {r['young']:.0e} | {1e3 * r['spacing']:g} | {r['end_time']:g} | "
-            f"{'yes' if r['finished'] else 'no'} | {r['max_tip_mm']:.2f} | {r['t_max_tip']:.3f} "
-            f"| {r['phase_deg']:.0f} | {r['tip_frequency_hz']:.2f} | "
-            f"{r['max_wall_pressure_pa']:.0f} |"
+            f"| {r['young']:.0e} | {1e3 * r['spacing']:g} | {r['members']} | "
+            f"{_spread(r, 'startup_tip_mm', 2)} | {_spread(r, 'steady_tip_mm', 2)} | "
+            f"{r['steady_tip_min_mm_lo']:.2f}-{r['steady_tip_max_mm_hi']:.2f} | "
+            f"{_spread(r, 'max_tip_mm', 2)} | {_spread(r, 'filtered_max_tip_mm', 2)} | "
+            f"{_spread(r, 'rms_tip_mm', 2)} | {_spread(r, 'tip_frequency_hz', 2)} | "
+            f"{r['tip_phase_deg']:.0f} | {_spread(r, 'ground_at_peak', 2)} | "
+            f"{r['finished']} of {r['members']} |"
         )
-    return [*lines, "", "## Beside the paper", "", *comparison_lines(rows, fit)]
+    return [*lines, "", "## Beside the paper", *comparison_lines(summary)]
