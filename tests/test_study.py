@@ -152,3 +152,34 @@ def test_members_same_seed_same_series_other_seed_other_series(tmp_path):
     lo, mean, hi = (float(row[f"max_tip_mm{e}"]) for e in ("_lo", "", "_hi"))
     assert lo <= mean <= hi and lo < hi
     assert np.isclose(mean, np.mean([1e3 * np.abs(v).max() for v in tip.values()]))
+
+
+def test_the_explain_preset_runs_each_factor_as_an_ensemble_beside_the_base(tmp_path):
+    """`--preset explain` for two factors at E = 1e9, two members, for 0.03 s: the base
+    (the study's case at 3 mm) and each factor in its own folder, its one change in its
+    case (water at rest on the ground starts moving in the tank's frame, the base's at
+    rest); the report's section has a row for each, and the dissipation figure; an unknown
+    factor is refused, naming the allowed ones."""
+    out = tmp_path / "ex"
+    args = ["study", "--out", str(out), "--preset", "explain", "--factors",
+            "start_on_ground,c_30", "--moduli", "1e9", "--members", "2", "--end", "0.03",
+            "--workers", "2", "--quiet"]  # fmt: skip
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert list(rows_of(out)) == ["E1e+09_dx3mm", "E1e+09_dx3mm_m1"]
+    for name, text in (("start_on_ground", 'water = "at_rest_on_ground"'),
+                       ("c_30", "sound_speed = 30.0")):  # fmt: skip
+        folder = out / "explain" / name / "runs"
+        assert sorted(p.name for p in folder.glob("E*")) == ["E1e+09_dx3mm", "E1e+09_dx3mm_m1"]
+        assert text in (folder / "E1e+09_dx3mm_m1" / "case.toml").read_text()
+    ground = read_series(out / "explain" / "start_on_ground" / "runs" / "E1e+09_dx3mm")
+    base = read_series(out / "runs" / "E1e+09_dx3mm")
+    assert ground["kinetic"][0] > 0.0 == base["kinetic"][0]
+    report = (out / "report.md").read_text()
+    assert "## Why these numbers differ from the paper's" in report
+    assert "| base | the study's case at dx = 3 mm | 1e+09 | 2 |" in report
+    assert "| start_on_ground |" in report and "| c_30 |" in report
+    assert (out / "figures" / "fig7_dissipation.png").exists()
+    res = CliRunner().invoke(app, ["study", "--out", str(out), "--preset", "explain",
+                                   "--factors", "c_31"])  # fmt: skip
+    assert res.exit_code == 2 and "c_31" in res.output and "c_30" in res.output

@@ -237,11 +237,25 @@ def study(
         "runs/study"
     ),
     moduli: Annotated[
-        str, typer.Option(help="Young's moduli [Pa], comma-separated")
-    ] = "1e11,1e10,1e9,1e8,5e7,1e7,2e6",
+        str | None,
+        typer.Option(
+            help="Young's moduli [Pa], comma-separated (the paper's seven; --preset explain: "
+            "each factor's, and given, only those among them)"
+        ),
+    ] = None,
     preset: Annotated[
-        str, typer.Option(help="paper (dx = 1.5 mm) or coarse (dx = 3 mm, minutes)")
+        str,
+        typer.Option(
+            help="paper (dx = 1.5 mm), coarse (dx = 3 mm, minutes) or explain (why the "
+            "numbers differ from the paper's: the start-up, the paper's open choices and the "
+            "dissipation, each alone as an ensemble at dx = 3 mm beside the study's there; "
+            "hours; OUT/explain)"
+        ),
     ] = "paper",
+    factors: Annotated[
+        str | None,
+        typer.Option(help="--preset explain: only these factors, comma-separated (all)"),
+    ] = None,
     spacing: Annotated[float | None, typer.Option(help="dx [m], instead of the preset's")] = None,
     end: Annotated[float, typer.Option(help="simulated time [s]", min=0.0)] = 5.0,
     workers: Annotated[int, typer.Option(help="runs at once (processes)", min=1)] = 1,
@@ -277,16 +291,32 @@ def study(
     )
 
     try:
-        values = [float(v) for v in moduli.split(",") if v.strip()]  # "": none
+        text = "1e11,1e10,1e9,1e8,5e7,1e7,2e6" if moduli is None else moduli
+        values = [float(v) for v in text.split(",") if v.strip()]  # "": none
     except ValueError:
         console.print(
             f"[red]error:[/red] --moduli {moduli!r}: numbers, e.g. 1e9,1e7", highlight=False
         )
         raise typer.Exit(2) from None
-    if preset not in PRESETS:
-        console.print(f"[red]error:[/red] --preset {preset!r}: allowed {', '.join(PRESETS)}")
+    if preset not in (*PRESETS, "explain"):
+        console.print(f"[red]error:[/red] --preset {preset!r}: allowed {', '.join(PRESETS)}, "
+                      "explain")  # fmt: skip
         raise typer.Exit(2)
-    dx = spacing or PRESETS[preset]
+    chosen = []
+    if preset == "explain":
+        from sphfem.study.explain import BY_NAME, EXPLAIN_SPACING, FACTORS
+
+        names = [n.strip() for n in factors.split(",")] if factors else [f.name for f in FACTORS]
+        if unknown := [n for n in names if n not in BY_NAME]:
+            console.print(f"[red]error:[/red] --factors {','.join(unknown)}: allowed "
+                          f"{', '.join(BY_NAME)}", highlight=False)  # fmt: skip
+            raise typer.Exit(2)
+        only = None if moduli is None else values
+        chosen = [BY_NAME[n].only(only, members if members > 1 else None) for n in names]
+        # the base: the study's ensembles at 3 mm at every modulus a factor runs
+        values = sorted({e for f in chosen for e in f.moduli}, reverse=True)
+        spacing, members = spacing or EXPLAIN_SPACING, members if members > 1 else 5
+    dx = spacing or PRESETS.get(preset, EXPLAIN_SPACING)
     todo = study_variants(values, dx, members)
     rows, more = [], []
     try:
@@ -301,12 +331,20 @@ def study(
             ):
                 more = run_sensitivity(out, end, workers, threads, scheduler, settings or [],
                                        report, tick)  # fmt: skip
+        explained = []
+        for f in chosen:
+            from sphfem.study.explain import factor_variants, run_factor
+
+            folder = out / "explain" / f.name / "runs"
+            with _progress_table(folder, factor_variants(f), quiet) as (report, tick):
+                explained.append((run_factor(f, out, end, workers, threads, scheduler,
+                                             settings or [], report, tick), folder))  # fmt: skip
     except CaseError as exc:
         console.print(f"[red]error:[/red] {exc}", highlight=False)
         raise typer.Exit(2) from None
     _report(out)
-    ok = all([_sweep_outcome(r, out / sub / "sweep.csv")
-              for r, sub in ((rows, "runs"), (more, "sensitivity")) if r])  # fmt: skip
+    tables = [(rows, out / "runs"), (more, out / "sensitivity"), *explained]
+    ok = all([_sweep_outcome(r, sub / "sweep.csv") for r, sub in tables if r])
     if not ok:
         raise typer.Exit(3)
 

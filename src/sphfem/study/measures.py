@@ -64,10 +64,12 @@ def lowpass(t, y, cutoff: float) -> np.ndarray:
 def dominant_frequency(t, y, start: float = 0.0) -> float:
     """The frequency of the largest peak of y's spectrum over t >= start (mean removed,
     Hann window, zero-padded 16 times, the peak's place refined by a parabola through its
-    three bins); 0 for a constant."""
+    three bins); 0 for a constant, NaN for fewer than 4 samples."""
     k = t >= start
+    if k.sum() < 4:
+        return math.nan  # too short a series after `start`
     tt, yy = t[k], y[k] - y[k].mean()
-    if len(yy) < 4 or not np.any(yy):
+    if not np.any(yy):
         return 0.0
     dt = float(np.median(np.diff(tt)))
     n = 16 * len(yy)

@@ -544,9 +544,12 @@ def write_report(folder, animate: float | None = 2e6) -> Path:
     if not runs and not sensitivity:
         raise FileNotFoundError(f"{folder / 'runs'}: no finished or stopped run to report")
     lines = ["# The paper's study: tip displacement against baffle stiffness", ""]
+    summary = []
     if runs:
-        lines += study_lines(folder, runs, animate)
+        summary = study_summary(runs)
+        lines += study_lines(folder, runs, summary, animate)
     lines += sensitivity
+    lines += explanation_lines(folder, summary)
     if runs:
         lines += ["", "## Figures", ""]
         lines += [f"![{p.stem}](figures/{p.name})" + "\n" for p in study_figures(folder)]
@@ -559,12 +562,32 @@ def study_figures(folder: Path) -> list[Path]:
     """The figures the report shows, in its order (PNG and the animation)."""
     figures = folder / "figures"
     order = ["fig2_ground_motion", "fig3_tip_displacement", "fig4_max_tip", "fig5_normalised",
-             "fig6_free_surface", "snapshots"]  # fmt: skip
+             "fig6_free_surface", "fig7_dissipation", "snapshots"]  # fmt: skip
     shown = [figures / f"{n}.png" for n in order if (figures / f"{n}.png").exists()]
     return shown + sorted(figures.glob("animation_*.gif"))
 
 
-def study_lines(folder: Path, runs, animate) -> list[str]:
+def study_summary(runs) -> list[dict]:
+    """The ensembles' rows of the study's runs (summary.csv)."""
+    return [ensemble_row([summary_row(r) for r in g.runs]) for g in ensembles(runs)]
+
+
+def explanation_lines(folder: Path, summary) -> list[str]:
+    """The section on why the numbers differ from the paper's (sphfem.study.explain) and
+    its figure, from the runs under FOLDER/explain; none before any has ended."""
+    from sphfem.study.explain import explain_lines, fig_dissipation, shared_dissipation_lines
+
+    lines = explain_lines(folder, summary)
+    if lines:
+        (folder / "figures").mkdir(parents=True, exist_ok=True)
+        fig_dissipation(folder, summary, folder / "figures")
+        shared = shared_dissipation_lines(folder, summary)
+        lines += ["", "Settings that share nu_art (within a factor 1.35) but differ in alpha, "
+                  "c0 or dx:", "", *(shared or ["- none among the runs so far"])]  # fmt: skip
+    return lines
+
+
+def study_lines(folder: Path, runs, summary, animate) -> list[str]:
     """The ensembles' table and the comparison with the paper; makes the figures,
     members.csv (a run a row) and summary.csv (an ensemble a row) on the way."""
     figures = folder / "figures"
@@ -572,8 +595,6 @@ def study_lines(folder: Path, runs, animate) -> list[str]:
     rows = [summary_row(r) for r in runs]
     _write_csv(rows, RUN_COLUMNS, folder / "members.csv")
     groups = ensembles(runs)
-    by_run = {r["run"]: r for r in rows}
-    summary = [ensemble_row([by_run[r.folder.name] for r in g.runs]) for g in groups]
     write_summary(summary, folder / "summary.csv")
     finest = min(g.spacing for g in groups)
     shown = [g for g in groups if g.spacing == finest]  # the single-run figures' moduli
