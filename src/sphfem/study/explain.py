@@ -15,6 +15,8 @@ EXPLAIN_SPACING = 0.003  # dx = 3 mm: within 2.5 % of 1.5 mm at E = 1e7 (the res
 NINE_MODULI = (1e11, 1e10, 1e9, 1e8, 5e7, 1e7, 5e6, 2e6, 1e6)
 STARTUP_MODULI = (1e9, 1e8, 1e7, 1e6)
 CHOICE_MODULI = (1e9, 1e7)  # a linear baffle and the paper's 27 mm one
+# the other reading of the viscosity also at E = 1e6 Pa, where a run of it was seen to stop
+# (solid_unresolved at t = 0.465 s, dx = 3 mm; not seen again with one thread, 0.6 s)
 
 
 @dataclass(frozen=True)
@@ -47,7 +49,7 @@ FACTORS = (
            ("motion.x.ramp=2.0",), STARTUP_MODULI, 5),
     Factor("viscosity_1_0.2", "open choice",
            "alpha = 1, beta = 0.2: the other reading of the paper's constants (0.2, 1)",
-           ("scheme.alpha=1.0", "scheme.beta=0.2")),
+           ("scheme.alpha=1.0", "scheme.beta=0.2"), (*CHOICE_MODULI, 1e6)),
     Factor("alpha_0.05", "open choice", "alpha = 0.05 (0.2)", ("scheme.alpha=0.05",)),
     Factor("no_shifting", "open choice", "no particle shifting: the paper's scheme "
            "(delta+ shifting)", ('scheme.shifting="none"',)),
