@@ -16,7 +16,7 @@ NINE_MODULI = (1e11, 1e10, 1e9, 1e8, 5e7, 1e7, 5e6, 2e6, 1e6)
 STARTUP_MODULI = (1e9, 1e8, 1e7, 1e6)
 CHOICE_MODULI = (1e9, 1e7)  # a linear baffle and the paper's 27 mm one
 # the other reading of the viscosity also at E = 1e6 Pa, where a run of it was seen to stop
-# (solid_unresolved at t = 0.465 s, dx = 3 mm; not seen again with one thread, 0.6 s)
+# (solid_unresolved at t = 0.465 s, dx = 3 mm; not seen again in a run to 0.6 s, 2 threads)
 
 
 @dataclass(frozen=True)
