@@ -70,6 +70,10 @@ def test_a_finished_run_says_where_its_time_went(tmp_path, stepping):
     assert {"first step", *fluid, "contact and solids", "outputs", "integration"} <= set(parts)
     assert sum(parts.values()) == pytest.approx(res.wall_time, rel=1e-3)
     assert res.info["wall_s_by_part"] == parts
+    # deterministic for its input and thread count: the count it ran with is kept
+    import numba
+
+    assert status["threads"] == numba.get_num_threads() >= 1
     rows = len(res.series["t"])
     if stepping == "dual":
         assert rows <= status["advection_steps"] < res.steps

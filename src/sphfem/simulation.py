@@ -528,8 +528,12 @@ class Simulation:
 
     def run_info(self) -> dict:
         """What the run's status.json and `sphfem run` report of its cost: the wall
-        seconds of the loop's parts and, with dual time stepping, its advection steps."""
-        info = {"wall_s_by_part": self.laps.shares()}
+        seconds of the loop's parts, the Numba threads and, with dual time stepping, its
+        advection steps."""
+        import numba
+
+        # a run is deterministic for its input and its thread count: the count is kept
+        info = {"wall_s_by_part": self.laps.shares(), "threads": numba.get_num_threads()}
         if self.fluid.dual:
             info["advection_steps"] = self.fluid.advection_steps
         return info

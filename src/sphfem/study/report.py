@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from sphfem.case import Case, load_case  # noqa: E402
+from sphfem.output.rundir import read_status  # noqa: E402
 from sphfem.output.series import read_series  # noqa: E402
 
 # What the paper reports (Demir & Dincer, section 4; its Figs. 3-6)
@@ -642,4 +643,94 @@ def study_lines(folder: Path, runs, summary, animate) -> list[str]:
             f"{r['tip_phase_deg']:.0f} | {_spread(r, 'ground_at_peak', 2)} | "
             f"{r['finished']} of {r['members']} |"
         )
-    return [*lines, "", "## Beside the paper", *comparison_lines(summary)]
+    return [*lines, "", "## Beside the paper", *comparison_lines(summary),
+            *nearest_measure_lines(summary), *fig5_claim_lines(summary),
+            *thread_lines(folder, runs)]  # fmt: skip
+
+
+MEASURE_NAMES = {"max_tip_mm": "the largest of the run", "startup_tip_mm": "the start-up peak",
+                 "steady_tip_mm": "the steady amplitude"}  # fmt: skip
+
+
+def nearest_measure_lines(summary) -> list[str]:
+    """Which measure comes nearest the paper's 27 mm at 1e7 and 36 mm at saturation, at
+    the finest dx: the mean of the two distances in log."""
+    finest = min(r["spacing"] for r in summary)
+    rows = [r for r in summary if r["spacing"] == finest]
+    at = {r["young"]: r for r in rows}
+    soft = [r for r in rows if r["young"] <= 1e7]
+    if 1e7 not in at or not soft:
+        return []
+    score = {}
+    for key in MEASURE_NAMES:
+        a = at[1e7][key] / PAPER["at_1e7_mm"]
+        b = max(r[key] for r in soft) / PAPER["saturation_mm"]
+        score[key] = (0.5 * (abs(math.log(a)) + abs(math.log(b))), a, b)
+    best = min(score, key=lambda k: score[k][0])
+    parts = [f"{MEASURE_NAMES[k]} {100 * (a - 1):+.0f} % and {100 * (b - 1):+.0f} %"
+             for k, (_, a, b) in score.items()]  # fmt: skip
+    return ["", f"Nearest the paper's 27 mm at 0.01 GPa and 36 mm at saturation (dx = "
+            f"{1e3 * finest:g} mm) is {MEASURE_NAMES[best]}: {'; '.join(parts)}."]  # fmt: skip
+
+
+NEAR_START, NEAR_OPPOSITE = 0.25, -0.75  # ground at peak: passing its start, at the opposite
+
+
+def fig5_claim_lines(summary) -> list[str]:
+    """The paper's Fig. 5 claim against the ground's displacement at the steady peaks."""
+    finest = min(r["spacing"] for r in summary)
+    rows = [r for r in summary if r["spacing"] == finest and math.isfinite(r["ground_at_peak"])]
+    if not rows:
+        return []
+    stiff = [r for r in rows if r["young"] >= 1e8]
+    soft = [r for r in rows if r["young"] <= 1e7]
+
+    def names(rs):
+        return ", ".join(f"{r['young']:.0e}" for r in rs) or "none"
+
+    values = "; ".join(f"E = {r['young']:.0e}: {r['ground_at_peak']:+.2f} "
+                       f"({r['peak_phase_deg']:.0f} deg)" for r in rows)  # fmt: skip
+    at_start = [r for r in stiff if abs(r["ground_at_peak"]) <= NEAR_START]
+    opposite = [r for r in soft if r["ground_at_peak"] <= NEAR_OPPOSITE]
+    return [
+        "", "**The paper's Fig. 5 claim.** While the response is linear (E ≥ 0.1 GPa) the "
+        "tip's largest displacement comes as the ground motion passes its starting point; "
+        "below 0.01 GPa it shifts toward the ground's opposite extreme. sphfem's ground at "
+        f"the steady peaks (dx = {1e3 * finest:g} mm; 0: passing its start, -1: at the "
+        f"opposite extreme; in brackets where in the ground's cycle): {values}.",
+        "", f"- linear regime, passing its start (|ground at peak| ≤ {NEAR_START}): E = "
+        f"{names(at_start)}; not: E = {names([r for r in stiff if r not in at_start])}",
+        f"- soft, at the opposite extreme (≤ {NEAR_OPPOSITE}): E = {names(opposite)}; not: "
+        f"E = {names([r for r in soft if r not in opposite])}",
+    ]  # fmt: skip
+
+
+def thread_lines(folder: Path, runs) -> list[str]:
+    """The members' perturbation against a change of thread count: each run of
+    FOLDER/threads/runs (member 0 with another thread count) beside member 0 of
+    FOLDER/runs, and the members' range there."""
+    others = [r for f in sorted((folder / "threads" / "runs").glob("E*")) if (r := load_run(f))]
+    if not others:
+        return []
+    rows = {(r.spacing, r.young, r.member): summary_row(r) for r in runs}
+    groups = {(g.spacing, g.young): g for g in ensembles(runs)}
+    lines = ["", "**The perturbation against a change of thread count.** Member 0 run again "
+             "with another thread count (FOLDER/threads), beside member 0 and the members' "
+             "range (smallest to largest) at one thread:", "",
+             "| E [Pa] | dx [mm] | threads | measure | member 0 | other threads | "
+             "difference | the members' range |", "|" + " --- |" * 8]  # fmt: skip
+    for r in others:
+        base = rows.get((r.spacing, r.young, 0))
+        g = groups.get((r.spacing, r.young))
+        if base is None or g is None:
+            continue
+        other = summary_row(r)
+        members = [rows[(m.spacing, m.young, m.member)] for m in g.runs]
+        threads = (read_status(r.folder) or {}).get("threads", "?")
+        for key, name in MEASURE_NAMES.items():
+            v = [m[key] for m in members]
+            lines.append(f"| {r.young:.0e} | {1e3 * r.spacing:g} | {threads} | {name} | "
+                         f"{base[key]:.3f} | {other[key]:.3f} | "
+                         f"{100 * (other[key] / base[key] - 1):+.1f} % | {min(v):.3f}-{max(v):.3f}"
+                         f" ({100 * (max(v) - min(v)) / base[key]:.1f} %) |")  # fmt: skip
+    return lines
