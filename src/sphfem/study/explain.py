@@ -69,6 +69,9 @@ FACTORS = (
     Factor("delta_sph", "dissipation", "delta-SPH density diffusion 0.1 with alpha = 0.01 "
            "(none, 0.2)", ("scheme.delta_sph=0.1", "scheme.alpha=0.01")),
     Factor("dx_1mm", "dissipation", "dx = 1 mm (3 mm)", (), CHOICE_MODULI, 1, 0.001),
+    Factor("paper_setting", "dissipation", "the paper's own: dx = 1.5 mm and c0 = 30 m/s, "
+           "its 0.016 ms step (3 mm, 15 m/s)", ("fluid.sound_speed=30.0",), CHOICE_MODULI, 1,
+           0.0015),
 )  # fmt: skip
 BY_NAME = {f.name: f for f in FACTORS}
 
@@ -163,7 +166,15 @@ def explain_lines(folder, study_summary) -> list[str]:
 def dissipation_points(folder, study_summary, young) -> list[tuple[str, dict]]:
     """(label, ensemble row) of every ensemble at modulus `young` whose dissipation differs
     only through alpha, c0 and dx: the study's at each dx and the dissipation factors."""
-    keep = ("viscosity_1_0.2", "alpha_0.05", "c_30", "alpha_0.02", "delta_sph", "dx_1mm")
+    keep = (
+        "viscosity_1_0.2",
+        "alpha_0.05",
+        "c_30",
+        "alpha_0.02",
+        "delta_sph",
+        "dx_1mm",
+        "paper_setting",
+    )
     pts = [(f"study, dx = {1e3 * r['spacing']:g} mm", r) for r in study_summary
            if r["young"] == young]  # fmt: skip
     for name, rows in factor_summaries(folder).items():
