@@ -160,6 +160,35 @@ def explain_lines(folder, study_summary) -> list[str]:
                                   "yes" if _beyond(r, b, key) else "no"]  # fmt: skip
                 lines.append(f"| {label} | {what} | {e:.0e} | {r['members']} | "
                              f"{r['nu_art_m2_s']:.2e} | " + " | ".join(cells) + " |")  # fmt: skip
+    return lines + verdict_lines(done, base)
+
+
+MEASURES = {"startup_tip_mm": "start-up peak", "steady_tip_mm": "steady amplitude"}
+
+
+def verdict_lines(done, base) -> list[str]:
+    """In words, from the table: at each modulus, the factors whose effect exceeds the
+    members' spread (largest first), and which ensemble comes nearest the paper's 27 mm
+    at E = 1e7 Pa by each measure."""
+    lines = [""]
+    for e in sorted({r["young"] for rows in done.values() for r in rows}, reverse=True):
+        b = base.get(e)
+        if b is None:
+            continue
+        for key, name in MEASURES.items():
+            moved = [(n, r[key] / b[key] - 1) for n, rows in done.items() for r in rows
+                     if r["young"] == e and _beyond(r, b, key)]  # fmt: skip
+            moved.sort(key=lambda m: -abs(m[1]))
+            said = ", ".join(f"{n} ({100 * d:+.0f} %)" for n, d in moved) or "none"
+            lines.append(f"- E = {e:.0e} Pa, {name}: beyond the members' spread: {said}")
+    at = [(n, r) for n, rows in done.items() for r in rows if r["young"] == 1e7]
+    if 1e7 in base:
+        at.append(("base", base[1e7]))
+    for key, name in MEASURES.items():
+        if at:
+            n, r = min(at, key=lambda a: abs(a[1][key] - 27.0))
+            lines.append(f"- nearest the paper's 27 mm at E = 1e7 Pa by the {name}: {n}, "
+                         f"{r[key]:.1f} mm")  # fmt: skip
     return lines
 
 
