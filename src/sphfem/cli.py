@@ -316,7 +316,7 @@ def study(
         # the base: the study's ensembles at 3 mm at every modulus a factor runs
         values = sorted({e for f in chosen for e in f.moduli}, reverse=True)
         spacing, members = spacing or EXPLAIN_SPACING, members if members > 1 else 5
-    dx = spacing or PRESETS.get(preset, EXPLAIN_SPACING)
+    dx = spacing or PRESETS[preset]  # --preset explain has set its spacing
     todo = study_variants(values, dx, members)
     rows, more = [], []
     try:
