@@ -16,7 +16,9 @@ DATA = ROOT / "tests" / "data"
 
 @pytest.fixture(scope="module")
 def gate_run():
-    case = load_case(ROOT / "examples" / "antoci_gate.toml", {"output": {"snapshot_interval": 0.0}})
+    # the upstream column's surface recorded at x = 4 cm (a probe measures, it acts on nothing)
+    extra = {"output": {"snapshot_interval": 0.0}, "probes": {"surface": {"upstream": 0.04}}}
+    case = load_case(ROOT / "examples" / "antoci_gate.toml", extra)
     return Simulation(case).run()  # stops if a particle ends a step inside a solid
 
 
@@ -33,19 +35,21 @@ def test_the_gate_opens_as_in_the_experiment(gate_run):
 
 
 def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
-    """Late (0.35-0.4 s) the column drains slowly: the mean contact force on the gate
-    equals the hydrostatic force of the upstream water level on the gate's height span
-    within 15 % (measured +5 %, 44.7 against 42.5 N/m; an earlier version measured +10 %
-    and -6 % at 0.2 and 0.3 s)."""
-    s, st = gate_run.series, gate_run.state
-    upstream = (st.pos[:, 0] > 0.02) & (st.pos[:, 0] < 0.06)
-    level = st.pos[upstream, 1].max() + 0.5 * 0.0025  # the top particles' half spacing
-    clamp, tip = 0.0815, 0.0025 + s["gate_uy_tip"][-1]
+    """Late (0.25-0.4 s) the column drains slowly: the mean contact force on the gate
+    equals the mean hydrostatic force of the upstream level (the surface at x = 4 cm, row
+    by row) on the gate's wetted height span within 10 % (measured -2.0 %: 42.9 against
+    43.8 N/m over 30 rows, the force's standard deviation 12 N/m about its mean). The draining flow is not quite at rest:
+    over 0.35-0.4 s alone the force runs 6 % over, and against the final state's highest
+    particle round-off alone moved that short window from +5 % to +15.5 %."""
+    s = gate_run.series
+    late = s["t"] > 0.25
+    clamp, tip = 0.0815, 0.0025 + s["gate_uy_tip"][late]
+    level = s["eta_upstream"][late]
     hydrostatic = 1000.0 * 9.81 * (level * (clamp - tip) - 0.5 * (clamp**2 - tip**2))
-    late = s["t"] > 0.35
-    force = s["gate_contact_fx"][late].mean()
-    print(f"level {level:.4f} m: contact {force:.1f} N/m vs hydrostatic {hydrostatic:.1f} N/m")
-    assert abs(force / hydrostatic - 1) < 0.15
+    force = s["gate_contact_fx"][late]
+    print(f"level {level.mean():.4f} m: contact {force.mean():.1f} N/m vs hydrostatic "
+          f"{hydrostatic.mean():.1f} N/m")  # fmt: skip
+    assert abs(force.mean() / hydrostatic.mean() - 1) < 0.10
 
 
 @pytest.mark.xfail(

@@ -29,24 +29,27 @@ def dry_plate_deflection(case) -> float:
 
 @pytest.mark.parametrize("method", ["contact", "wall_particles"])
 def test_water_column_on_an_elastic_plate_settles_on_the_static_deflection(method):
-    """examples/hydrostatic_plate.toml (dx = 25 mm, 3,200 particles) run 2 s, with either
+    """examples/hydrostatic_plate.toml (dx = 25 mm, 3,200 particles) run 3 s, with either
     coupling. With contact the water's particles rest on the plate's face, so the column
-    first falls dx/2 onto it (245 J/m) and rings acoustically; with wall particles it
-    stands on them from the start.
-    - Averaged over 1-2 s, the mid-span deflection is within 1 % of the same FE plate's,
+    first falls dx/2 onto it (245 J/m) and rings acoustically (at 8.2 Hz, the deflection's
+    standard deviation 53 % of its mean at 1-1.25 s, 26 % at 2.75-3 s) while its mean
+    still creeps up (0.989 of the dry plate's at 1-1.75 s, 1.009 at 2.5-3 s); with wall
+    particles it stands on them from the start.
+    - Averaged over 1-3 s, the mid-span deflection is within 1 % of the same FE plate's,
       dry, under the hydrostatic load and its weight (6.98e-5 m; thin-plate theory, which
       leaves out the shear, gives 6.8604e-5 m), and the water's force on the plate is its
       weight within 1 %: a coupling that carried 98 % of it would fail.
     - The water never holds more energy (kinetic + potential + compressive) than it
       started with, to 1 J/m: nothing but the plate does work on it.
-    - The settled column stays where it is: over 1-2 s its centre of mass (a least-squares
+    - The settled column stays where it is: over 1-3 s its centre of mass (a least-squares
       line through its potential energy over its weight) moves by less than 5 mm/s; the
       acoustic ringing moves it by +-3.5 mm about that line.
     No particle ends a step inside the plate (the run would stop). Measured against the
-    dry plate: contact -0.73 %, force 99.25 %, energy at most +0.14 J/m over the start,
-    drift -1.7 mm/s; wall particles +0.06 %, 100.17 %, +0.00 J/m, -0.66 mm/s. Wall
-    particles that hand the plate 98 % of the force give -1.79 % and 98.20 % (the next
-    test). Before the
+    dry plate over 1-3 s: contact -0.20 %, force 99.78 %; wall particles +0.06 %,
+    100.26 %. Wall particles that hand the plate 98 % of the force give -1.84 % and
+    98.30 % (the next test). Over 1-2 s alone, round-off moved the contact's deflection
+    from -0.73 % (an earlier machine) to -0.95 % and -1.02 % (two Numba caches here): one
+    second of the ringing, still creeping, is too short a mean. Before the
     contact force went into the predictor's acceleration the contact column sank 17.9
     mm/s (its face layer's density drifting low); a density correction tried for that
     instead made the water gain 670 J/m in 1.4 s on a rigid plate."""
@@ -64,7 +67,7 @@ def hydrostatic_plate(method):
     plate's, the water's force on the plate over its weight, the water's largest energy
     gain [J/m], the column's drift [m/s])."""
     case = load_case(
-        EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}, "end_time": 2.0}
+        EXAMPLES / "hydrostatic_plate.toml", {"coupling": {"method": method}, "end_time": 3.0}
     )
     dry = dry_plate_deflection(case)
     s = Simulation(case).run().series
@@ -88,7 +91,7 @@ def hydrostatic_plate(method):
 def test_the_hydrostatic_check_catches_a_coupling_that_carries_98_percent(monkeypatch):
     """The 1 % bounds above can fail: wall particles that hand the plate 98 % of the
     water's force (the particles still feel all of it) leave the plate 2 % short of
-    the dry one and the force 2 % short of the weight (measured: -1.79 %, 98.20 %)."""
+    the dry one and the force 2 % short of the weight (measured over 1-3 s: -1.84 %, 98.30 %)."""
     import sphfem.coupling.methods as methods
 
     forces = methods.water_wall_forces

@@ -14,11 +14,12 @@ import math
 import numpy as np
 from numba import njit
 
+from sphfem.compiled import FASTMATH
 from sphfem.coupling.contact import find_invaders
 from sphfem.coupling.solve import constraint_matrix
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FASTMATH)
 def constraint_compliance(c, gs):
     """W = U^-T G^T (n, m) and W^T W = G K^-1 G^T (m, m), for K^ = U^T U with U upper
     banded (LAPACK storage c[kd + i - j, j] = U[i, j]) and the constraint rows G (m, n).

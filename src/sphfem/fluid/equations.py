@@ -57,6 +57,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from sphfem.compiled import FASTMATH
 from sphfem.fluid.blockers import segment_clear_of_box, segments_cross
 from sphfem.fluid.kernel import dwdr_of, w_of
 from sphfem.fluid.neighbours import stencil
@@ -403,7 +404,7 @@ def pair_rates_of(kernel, shifting, diffusing, recording=False):
     pairs, sphfem.fluid.frozen)."""
     KERNEL, SHIFTING, DIFFUSING, RECORDING = kernel, shifting, diffusing, recording
 
-    @njit(cache=True, parallel=True, fastmath=True)
+    @njit(cache=True, parallel=True, fastmath=FASTMATH)
     def pair_rates(f, grid, prm, blocking, out, groups, record):
         """Accumulate the rates of the fluid particles of the field f (solver.ParticleField:
         arrays in cell order; f.order[k] is the original index of sorted particle k, and

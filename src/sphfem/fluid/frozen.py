@@ -21,6 +21,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from sphfem.compiled import FASTMATH
 from sphfem.fluid.equations import (
     GEOMETRY,
     GF,
@@ -141,7 +142,7 @@ ACOUSTIC_SUMS = 8
 R_DYN = R_DIVR  # the record's last place: the pair loop's div r, this loop's dyn
 
 
-@njit(cache=True, parallel=True, fastmath=True)
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
 def _acoustic_rates(pairs_start, pairs_end, other, geometry, width, pos, vel, rho, pres, mass,
                     sound, dyn, order, n_fluid, cell_start, nx, ny, h, eta2h2, alpha, beta,
                     xsph_eps, delta_coef, acc, drho, xsph, groups):  # fmt: skip

@@ -24,6 +24,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from sphfem.compiled import FASTMATH
+
 
 class ElementType(NamedTuple):
     """An element type as the assembler, the model and the outputs read it. The kernels
@@ -179,7 +181,7 @@ def _displacement_gradient(e, g, elements, disp, alpha, grads, na):
     return h00, h01, h10, h11
 
 
-@njit(cache=True, inline="always", fastmath=True)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b, na):
     """Tangent (nd x nd) and internal force (nd) of element e, nd = 2 (nodes + modes):
     12 for the element with incompatible modes (dofs: 4 nodes, then 2 modes), 8 without.
@@ -230,7 +232,7 @@ def _element(e, elements, disp, alpha, grads, wdet, dmat, ke, fe, b, na):
             ke[p, q] = ke[q, p]
 
 
-@njit(cache=True, inline="always", fastmath=True)
+@njit(cache=True, inline="always", fastmath=FASTMATH)
 def _condense(ke, fe, aug, e, kc, fc, recover_k, recover_f, ni):
     """Eliminate the ni mode dofs of one element (the last ni of its 8 + ni) by Gaussian
     elimination (partial pivoting) on the augmented system [Kii | Kic fi] held in aug
@@ -290,7 +292,7 @@ def element_kernels(n_modes):
     ND = 2 * NA  # the element's dofs before condensation
     NI = 2 * n_modes  # its internal dofs
 
-    @njit(cache=True, parallel=True, fastmath=True)
+    @njit(cache=True, parallel=True, fastmath=FASTMATH)
     def element_system(
         elements, disp, alpha, grads, wdet, dmat, kc, fc, recover_k, recover_f, n_threads
     ):

@@ -168,14 +168,16 @@ def summary_row(run: Run) -> dict:
 
 def ensemble_row(rows: list[dict]) -> dict:
     """One ensemble's row of summary.csv from its members' rows: each measure's mean
-    (angles on the circle) and its smallest and largest over the members; the largest
-    spread of the peaks' phase of any member."""
+    (angles on the circle) and its smallest and largest over the members that finished
+    (over all where none did: a stopped run's measures are of its series so far); the
+    largest spread of the peaks' phase of any of them."""
     from sphfem.study.measures import circular_mean_deg
 
-    first = rows[0]
+    first, members = rows[0], len(rows)
+    finished = sum(bool(r["finished"]) for r in rows)
+    rows = [r for r in rows if r["finished"]] or rows
     out = {k: first[k] for k in ("young", "spacing", "end_time", "nu_art_m2_s")}
-    out["members"] = len(rows)
-    out["finished"] = sum(bool(r["finished"]) for r in rows)
+    out["members"], out["finished"] = members, finished
     for c in ENSEMBLE_MEASURES:
         v = np.array([r[c] for r in rows], dtype=float)
         if c in ANGLES:  # the circular mean, the range as angles from it (it may pass 360)
@@ -618,7 +620,8 @@ def study_lines(folder: Path, runs, summary, animate) -> list[str]:
         "",
         "Each modulus at each dx is an ensemble: its members are the same case with each "
         "particle's start moved by up to 1e-6 dx (a seed a member; member 0 unmoved). A "
-        "value is the members' mean, in brackets their smallest and largest. The measures "
+        "value is the mean of the members that finished, in brackets their smallest and "
+        "largest (*finished* says how many did; a run that stopped is left out). The measures "
         "of the tip's |ux| [mm]: the *start-up peak* is the largest in the first two "
         "cycles of the forcing; the *steady amplitude* the median of the six last cycles' "
         "peaks, *per-cycle peaks* the smallest and largest of those over the members; "
