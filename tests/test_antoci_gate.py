@@ -38,9 +38,10 @@ def test_the_draining_column_loads_the_gate_hydrostatically(gate_run):
     """Late (0.25-0.4 s) the column drains slowly: the mean contact force on the gate
     equals the mean hydrostatic force of the upstream level (the surface at x = 4 cm, row
     by row) on the gate's wetted height span within 10 % (measured -2.0 %: 42.9 against
-    43.8 N/m over 30 rows, the force's standard deviation 12 N/m about its mean). The draining flow is not quite at rest:
-    over 0.35-0.4 s alone the force runs 6 % over, and against the final state's highest
-    particle round-off alone moved that short window from +5 % to +15.5 %."""
+    43.8 N/m over 30 rows, the force's standard deviation 12 N/m about its mean). The
+    draining flow is not quite at rest: over 0.35-0.4 s alone the force runs 6 % over,
+    and against the final state's highest particle round-off alone moved that short
+    window from +5 % to +15.5 %."""
     s = gate_run.series
     late = s["t"] > 0.25
     clamp, tip = 0.0815, 0.0025 + s["gate_uy_tip"][late]

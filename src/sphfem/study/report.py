@@ -722,6 +722,7 @@ def thread_lines(folder: Path, runs) -> list[str]:
              "range (smallest to largest) at one thread:", "",
              "| E [Pa] | dx [mm] | threads | measure | member 0 | other threads | "
              "difference | the members' range |", "|" + " --- |" * 8]  # fmt: skip
+    same = True
     for r in others:
         base = rows.get((r.spacing, r.young, 0))
         g = groups.get((r.spacing, r.young))
@@ -730,10 +731,20 @@ def thread_lines(folder: Path, runs) -> list[str]:
         other = summary_row(r)
         members = [rows[(m.spacing, m.young, m.member)] for m in g.runs]
         threads = (read_status(r.folder) or {}).get("threads", "?")
+        same &= np.array_equal(run_tip(r), run_tip(g.runs[0]))
         for key, name in MEASURE_NAMES.items():
             v = [m[key] for m in members]
             lines.append(f"| {r.young:.0e} | {1e3 * r.spacing:g} | {threads} | {name} | "
                          f"{base[key]:.3f} | {other[key]:.3f} | "
                          f"{100 * (other[key] / base[key] - 1):+.1f} % | {min(v):.3f}-{max(v):.3f}"
                          f" ({100 * (max(v) - min(v)) / base[key]:.1f} %) |")  # fmt: skip
+    if same:
+        lines += ["", "The tip's series is the same bit for bit with either thread count: the "
+                  "pair loop splits its work by the particles alone, so the thread count "
+                  "moves nothing, and the members' perturbation stands for the round-off that "
+                  "a change of code or compiler brings."]  # fmt: skip
     return lines
+
+
+def run_tip(run: Run) -> np.ndarray:
+    return run.series["baffle_ux_tip"]
