@@ -70,6 +70,11 @@ def test_sweep_runs_each_variant_and_resumes(tmp_path):
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     assert {p: p.stat().st_mtime_ns for p in out.glob("*/series.h5")} == stamps
+    # a sweep of one of them into the same folder keeps the other's row in the table
+    res = runner.invoke(app, [*args[:3], "motion.x.amplitude=0.004", *args[4:]])
+    assert res.exit_code == 0, res.output
+    with open(out / "sweep.csv", encoding="utf-8") as fh:
+        assert [r["motion.x.amplitude"] for r in csv.DictReader(fh)] == ["0.002", "0.004"]
     bad = runner.invoke(app, ["sweep", str(case_file), "--vary", "resolution.spacing=0.01,-1",
                               "--out", str(tmp_path / "bad")])  # fmt: skip
     assert bad.exit_code == 2 and "resolution.spacing" in bad.output

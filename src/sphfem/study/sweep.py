@@ -189,6 +189,14 @@ def checkpoint_time(folder: Path) -> float | None:
         return None
 
 
+def read_table(path: Path) -> list[dict]:
+    """The rows of a sweep's table (none where there is no table yet)."""
+    if not Path(path).exists():
+        return []
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
 def write_table(rows: list[dict], path: Path) -> None:
     """All rows as one CSV table, columns in order of first appearance."""
     columns = []
@@ -211,10 +219,13 @@ def run_variants(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows: dict[str, dict] = {}
+    names = {v.name for v in todo}
+    # the rows of runs an earlier sweep into OUT made, which this one does not: kept first
+    earlier = [r for r in read_table(out / TABLE) if r.get("run") not in names]
 
     def done(row):
         rows[row["run"]] = row
-        write_table([rows[v.name] for v in todo if v.name in rows], out / TABLE)
+        write_table(earlier + [rows[v.name] for v in todo if v.name in rows], out / TABLE)
         if report is not None:
             report(row)
 
