@@ -273,10 +273,11 @@ def fig_max_tip(summary, folder: Path) -> list[Path]:
             v = np.array([r[key] for r in rows])
             lo = v - np.array([r[f"{key}_lo"] for r in rows])
             hi = np.array([r[f"{key}_hi"] for r in rows]) - v
-            n = max(r["members"] for r in rows)
+            counts = sorted({r["members"] for r in rows})
+            n = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
             ax.errorbar(e * shift, v, yerr=[lo, hi], fmt=marker + ("-" if j == 0 else "--"),
                         color=color, ms=4, capsize=3, lw=1, alpha=1.0 if j == 0 else 0.6,
-                        label=f"{label}, dx = {1e3 * dx:g} mm, {n} member(s)")  # fmt: skip
+                        label=f"{label}, dx = {1e3 * dx:g} mm, {n} members")  # fmt: skip
         ax.plot(e * shift, [r["max_tip_mm"] for r in rows], "x", color="0.5", ms=4,
                 label="largest of the run" if j == 0 else None)  # fmt: skip
     ax.plot([1e7], [PAPER["at_1e7_mm"]], "D", color="k", ms=6, label="paper: 27 mm at 0.01 GPa")
@@ -451,8 +452,9 @@ def comparison_lines(summary) -> list[str]:
     for dx in sorted({r["spacing"] for r in summary}):
         rows = [r for r in summary if r["spacing"] == dx]
         by_e = {r["young"]: r for r in rows}
-        n = max(r["members"] for r in rows)
-        lines += ["", f"At dx = {1e3 * dx:g} mm ({n} member(s) a modulus; in brackets the "
+        counts = sorted({r["members"] for r in rows})
+        n = f"{counts[0]}" if len(counts) == 1 else f"{counts[0]} to {counts[-1]}"
+        lines += ["", f"At dx = {1e3 * dx:g} mm ({n} members a modulus; in brackets the "
                   "members' smallest and largest):", "",
                   "| the paper | measure | sphfem [mm] | difference |",
                   "| --- | --- | --- | --- |"]  # fmt: skip
