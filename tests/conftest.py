@@ -10,8 +10,15 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from sphfem.case import case_from_dict, merge
+
+# every run of the suite draws the same examples (a failure found once is found again,
+# and CI does not pass or fail by the draw); the database of past failures is off, so a
+# developer's machine draws what CI does. A test's own @settings override the rest.
+settings.register_profile("sphfem", derandomize=True, database=None)
+settings.load_profile("sphfem")
 
 # The headline tank (docs/method.md section 1): L = 0.30 m, water depth 0.10 m.
 TANK_L, WATER_H = 0.30, 0.10
