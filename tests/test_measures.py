@@ -119,3 +119,23 @@ def test_circular_mean_and_median_across_the_wrap():
     assert min(mean, 360.0 - mean) < 1e-9  # 0, not the arithmetic mean's 180
     assert m.circular_median_deg([355.0, 5.0, 2.0, 0.0, 100.0]) == 2.0  # the outlier aside
     assert m.circular_spread_deg([350.0, 10.0], 0.0) == pytest.approx(10.0)
+
+
+def test_members_parting_finds_when_the_contact_first_decides_differently(tmp_path):
+    """Two members whose tips agree to t = 0.02 s and then differ by 2 % of the signal,
+    their invader counts differing from that row: the parting's first time is 0.02 s, the
+    spread 0 before it and |a - b| / 2 over the RMS after."""
+    from sphfem.study.report import Ensemble, Run, members_parting
+
+    tip = A * np.sin(W * t)
+    later = t >= 0.02 - 1e-12
+    runs = []
+    for k, shift in enumerate((0.0, 0.02 * A)):
+        series = {"t": t, "baffle_ux_tip": tip + np.where(later, shift, 0.0),
+                  "baffle_invaders": np.where(later, k, 0.0)}  # fmt: skip
+        runs.append(Run(tmp_path / f"m{k}", None, {"state": "finished"}, series))
+    ((e, dx, first, at, one_code),) = members_parting([Ensemble(1e7, 0.003, runs)],
+                                                       times=(0.015, 0.05))  # fmt: skip
+    assert first == pytest.approx(0.02) and at[0] == 0.0
+    u = np.array([r.series["baffle_ux_tip"] for r in runs])
+    assert at[1] == pytest.approx(0.01 * A / np.sqrt(np.mean(u**2)), rel=1e-9)

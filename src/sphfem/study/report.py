@@ -650,7 +650,55 @@ def study_lines(folder: Path, runs, summary, animate) -> list[str]:
         )
     return [*lines, "", "## Beside the paper", *comparison_lines(summary),
             *nearest_measure_lines(summary), *fig5_claim_lines(summary),
-            *thread_lines(folder, runs)]  # fmt: skip
+            *thread_lines(folder, runs), *parting_lines(groups)]  # fmt: skip
+
+
+PARTING_TIMES = (0.015, 0.02, 0.03, 0.05, 0.1, 1.0, 5.0)  # s
+
+
+def members_parting(groups, column="baffle_ux_tip", times=PARTING_TIMES):
+    """For each ensemble of several finished members: (E, dx, the first time the members'
+    counts of invaders differ, [the members' standard deviation of `column` over its RMS,
+    at each of `times`]): how a perturbation of 1e-6 dx grows."""
+    out = []
+    for g in groups:
+        fin = [r for r in g.runs if r.finished]
+        if len(fin) < 2 or not all("baffle_invaders" in r.series for r in fin):
+            continue
+        n = min(len(r.series["t"]) for r in fin)
+        t = fin[0].series["t"][:n]
+        u = np.array([r.series[column][:n] for r in fin])
+        rms = float(np.sqrt(np.mean(u**2))) or 1.0
+        spread = u.std(axis=0) / rms
+        counts = np.array([r.series["baffle_invaders"][:n] for r in fin])
+        differ = np.flatnonzero(np.any(counts != counts[0], axis=0))
+        first = float(t[differ[0]]) if differ.size else math.nan
+        at = [float(spread[min(np.searchsorted(t, x - 1e-9), n - 1)]) for x in times]
+        codes = {(read_status(r.folder) or {}).get("code", "").split("+")[0] for r in fin}
+        out.append((g.young, g.spacing, first, at, len(codes) == 1))
+    return out
+
+
+def parting_lines(groups) -> list[str]:
+    """The table of members_parting."""
+    rows = members_parting(groups)
+    if not rows:
+        return []
+    head = " | ".join(f"{x:g} s" for x in PARTING_TIMES)
+    lines = ["", "**How the members part.** The members' standard deviation of the tip over "
+             "its RMS, at each time, and the first series row at which the members' numbers "
+             "of particles the contact puts back out of the baffle (invaders) differ. Until "
+             "then the members differ by their perturbation's size; within a row or two of "
+             "it by some 1e-4, within 0.05 s by percents, and no more after: the contact's "
+             "yes-or-no decisions, not a slow growth, make the spread. *One code*: whether "
+             "all the members ran the same code (status.json's code); where not, they "
+             "differ by round-off from the first step as well.", "",
+             f"| E [Pa] | dx [mm] | one code | invaders first differ [s] | {head} |",
+             "|" + " --- |" * (4 + len(PARTING_TIMES))]  # fmt: skip
+    for e, dx, first, at, one in rows:
+        lines.append(f"| {e:.0e} | {1e3 * dx:g} | {'yes' if one else 'no'} | {first:.3f} | "
+                     + " | ".join(f"{a:.0e}" for a in at) + " |")  # fmt: skip
+    return lines
 
 
 MEASURE_NAMES = {"max_tip_mm": "the largest of the run", "startup_tip_mm": "the start-up peak",
