@@ -136,7 +136,8 @@ def explain_lines(folder, study_summary) -> list[str]:
         "value) and runs as an ensemble at dx = 3 mm (`sphfem study --preset explain`), set "
         "beside the study's own ensemble at 3 mm (the base). nu_art = alpha h c0 / 8 is the "
         "kinematic viscosity that the artificial viscosity stands for (water: 1e-6 m2/s). "
-        "Values: the members' mean, in brackets their smallest and largest; *beyond* says "
+        "Values: the mean of the members that finished, in brackets their smallest and "
+        "largest; *beyond* says "
         "whether the factor's range and the base's do not overlap (an effect that exceeds "
         "what round-off alone does).", "",
         "| factor | changes | E [Pa] | members | nu_art [m2/s] | start-up peak [mm] | change "
