@@ -219,6 +219,7 @@ def fig_dissipation(folder, study_summary, figures: Path) -> list[Path]:
     the paper's own nu_art as lines."""
     import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.ticker import NullFormatter
 
     from sphfem.study.report import _save
 
@@ -249,6 +250,7 @@ def fig_dissipation(folder, study_summary, figures: Path) -> list[Path]:
             ax.axvline(x, color="k", ls=":" if k else "--", lw=0.8,
                        label=f"the paper's own, {reading}")  # fmt: skip
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # the decades' labels only
         ax.set_xlabel("nu_art = alpha h c0 / 8 [m2/s]")
         ax.set_ylabel("tip |ux| [mm]")
         ax.set_title(f"E = {e:.0e} Pa", fontsize=10)
