@@ -551,8 +551,9 @@ def write_report(folder, animate: float | None = 2e6) -> Path:
     lines = ["# The paper's study: tip displacement against baffle stiffness", ""]
     summary = []
     if runs:
-        summary = study_summary(runs)
-        lines += study_lines(folder, runs, summary, animate)
+        rows = [summary_row(r) for r in runs]  # each run's measures, once
+        summary = study_summary(runs, rows)
+        lines += study_lines(folder, runs, rows, summary, animate)
     lines += sensitivity
     lines += explanation_lines(folder, summary)
     if runs:
@@ -572,9 +573,11 @@ def study_figures(folder: Path) -> list[Path]:
     return shown + sorted(figures.glob("animation_*.gif"))
 
 
-def study_summary(runs) -> list[dict]:
-    """The ensembles' rows of the study's runs (summary.csv)."""
-    return [ensemble_row([summary_row(r) for r in g.runs]) for g in ensembles(runs)]
+def study_summary(runs, rows) -> list[dict]:
+    """The ensembles' rows (summary.csv) of the study's runs, from their own rows
+    (summary_row, in the runs' order)."""
+    by_run = {r.folder: row for r, row in zip(runs, rows, strict=True)}
+    return [ensemble_row([by_run[r.folder] for r in g.runs]) for g in ensembles(runs)]
 
 
 def explanation_lines(folder: Path, summary) -> list[str]:
@@ -592,12 +595,11 @@ def explanation_lines(folder: Path, summary) -> list[str]:
     return lines
 
 
-def study_lines(folder: Path, runs, summary, animate) -> list[str]:
+def study_lines(folder: Path, runs, rows, summary, animate) -> list[str]:
     """The ensembles' table and the comparison with the paper; makes the figures,
     members.csv (a run a row) and summary.csv (an ensemble a row) on the way."""
     figures = folder / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    rows = [summary_row(r) for r in runs]
     _write_csv(rows, RUN_COLUMNS, folder / "members.csv")
     groups = ensembles(runs)
     write_summary(summary, folder / "summary.csv")
@@ -650,7 +652,7 @@ def study_lines(folder: Path, runs, summary, animate) -> list[str]:
         )
     return [*lines, "", "## Beside the paper", *comparison_lines(summary),
             *nearest_measure_lines(summary), *fig5_claim_lines(summary),
-            *thread_lines(folder, runs), *parting_lines(groups)]  # fmt: skip
+            *thread_lines(folder, runs, rows), *parting_lines(groups)]  # fmt: skip
 
 
 PARTING_TIMES = (0.015, 0.02, 0.03, 0.05, 0.1, 1.0, 5.0)  # s
@@ -758,14 +760,14 @@ def fig5_claim_lines(summary) -> list[str]:
     ]  # fmt: skip
 
 
-def thread_lines(folder: Path, runs) -> list[str]:
+def thread_lines(folder: Path, runs, run_rows) -> list[str]:
     """The members' perturbation against a change of thread count: each run of
     FOLDER/threads/runs (member 0 with another thread count) beside member 0 of
     FOLDER/runs, and the members' range there."""
     others = [r for f in sorted((folder / "threads" / "runs").glob("E*")) if (r := load_run(f))]
     if not others:
         return []
-    rows = {(r.spacing, r.young, r.member): summary_row(r) for r in runs}
+    rows = {(r.spacing, r.young, r.member): row for r, row in zip(runs, run_rows, strict=True)}
     groups = {(g.spacing, g.young): g for g in ensembles(runs)}
     lines = ["", "**The perturbation against a change of thread count.** Member 0 run again "
              "with another thread count (FOLDER/threads), beside member 0 and the members' "
